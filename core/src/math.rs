@@ -77,6 +77,68 @@ pub fn point_segment_dist_sq(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     norm2_sq(d)
 }
 
+/// The largest error of [`atan2_approx`], in radians: twice the measured
+/// maximum (2.4·10⁻⁵ over a dense grid of every quadrant at five scales
+/// and every 2⁻²⁴ step of the first octant; the test
+/// `atan2_approximation_error` checks the bound).
+pub const ATAN2_APPROX_ERROR: f32 = 5e-5;
+
+/// A fast four-quadrant arctangent of `y / x` in `[-π, π]`, within
+/// [`ATAN2_APPROX_ERROR`] of the true angle (on the circle: at `y = -0`,
+/// `x < 0` it answers `-π` like `atan2`; both are the same direction).
+/// `atan2(0, 0)` is 0, NaN input gives NaN.
+///
+/// Octant reduction (`|y| ≤ |x|` after a swap), one division and an odd
+/// polynomial of degree 11 in the ratio: plain `f32` arithmetic, always
+/// inlined, so every target computes the same bits. It is the inner
+/// operation of the lower bounds that prune node selection (several per
+/// tree node bounded); `libm::atan2f` is exact to an ulp but an out-of-line
+/// call several times longer, and `micromath`'s approximation errs by up to
+/// 0.003 rad and is not inlined across crates. The bounds subtract
+/// [`ATAN2_APPROX_ERROR`] from the angles it gives, so they stay bounds.
+#[inline(always)]
+pub fn atan2_approx(y: f32, x: f32) -> f32 {
+    use core::f32::consts::FRAC_PI_2;
+    let (ax, ay) = (x.abs(), y.abs());
+    let (mn, mx) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    if mx.is_nan() {
+        return f32::NAN;
+    }
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let a = mn / mx;
+    let s = a * a;
+    let p = (((-0.011_721_2 * s + 0.052_653_32) * s - 0.116_432_87) * s + 0.193_543_46) * s
+        - 0.332_623_48;
+    let mut r = p * s * a + a;
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+/// The largest absolute error of [`ln_1p_approx`] for `x ≥ 0` (measured
+/// maximum 6.2·10⁻⁵ from 10⁻⁷ to 10⁷; see the tests).
+pub const LN_1P_APPROX_ERROR: f32 = 1e-4;
+
+/// A fast `ln(1 + x)` for `x ≥ 0`, within [`LN_1P_APPROX_ERROR`]
+/// (absolute) of the true value: [`micromath`]'s logarithm (exponent
+/// extraction and a degree-4 polynomial on `[1, 2)`), plain `f32`
+/// arithmetic, the same bits on every target. Non-finite or negative `x`
+/// gives what `micromath` gives (callers filter them).
+#[inline]
+pub fn ln_1p_approx(x: f32) -> f32 {
+    micromath::F32(1.0 + x).ln().0
+}
+
 /// `true` when `x` is finite (neither NaN nor infinite).
 #[inline]
 pub fn finite(x: f32) -> bool {
@@ -98,6 +160,63 @@ mod tests {
             let w = wrap_angle(a);
             assert!((-PI..PI).contains(&w), "{a} -> {w}");
         }
+    }
+
+    #[test]
+    fn atan2_approximation_error() {
+        // Every quadrant, the axes, tiny and huge scales.
+        let mut worst = 0.0f64;
+        let n = 600;
+        for i in 0..n {
+            for j in 0..n {
+                let x = -1.0 + 2.0 * (i as f32 + 0.5) / n as f32;
+                let y = -1.0 + 2.0 * (j as f32 + 0.37) / n as f32;
+                for s in [1.0f32, 1e-3, 1e3, 1e-30, 1e30] {
+                    let (x, y) = (x * s, y * s);
+                    let a = f64::from(atan2_approx(y, x));
+                    let t = libm::atan2(f64::from(y), f64::from(x));
+                    let mut e = (a - t).abs();
+                    if e > core::f64::consts::PI {
+                        e = 2.0 * core::f64::consts::PI - e;
+                    }
+                    worst = worst.max(e);
+                }
+            }
+        }
+        let mut k = 0u32;
+        while k <= 1 << 24 {
+            let a = k as f32 / (1u32 << 24) as f32;
+            let e = (f64::from(atan2_approx(a, 1.0)) - libm::atan(f64::from(a))).abs();
+            worst = worst.max(e);
+            k += 7;
+        }
+        assert!(worst <= f64::from(ATAN2_APPROX_ERROR), "{worst}");
+        assert!(worst > 1e-5, "the bound is not far too loose: {worst}");
+        for (y, x, want) in [
+            (0.0, 1.0, 0.0),
+            (0.0, -1.0, PI),
+            (1.0, 0.0, PI / 2.0),
+            (-1.0, 0.0, -PI / 2.0),
+            (0.0, 0.0, 0.0),
+            (-0.0, 0.0, 0.0),
+        ] {
+            assert!((atan2_approx(y, x) - want).abs() <= ATAN2_APPROX_ERROR);
+        }
+        assert!(atan2_approx(-0.0, -1.0).abs() > PI - ATAN2_APPROX_ERROR);
+        assert!(atan2_approx(f32::NAN, 1.0).is_nan());
+    }
+
+    #[test]
+    fn ln_1p_approximation_error() {
+        let mut worst = 0.0f64;
+        let mut x = 0.0f32;
+        while x < 1e7 {
+            let e = (f64::from(ln_1p_approx(x)) - libm::log1p(f64::from(x))).abs();
+            worst = worst.max(e);
+            x = if x < 1e-7 { 1e-7 } else { x * 1.0003 };
+        }
+        assert!(worst <= f64::from(LN_1P_APPROX_ERROR), "{worst}");
+        assert_eq!(ln_1p_approx(0.0), 0.0);
     }
 
     #[test]

@@ -730,7 +730,9 @@ fn with_selector<S: ShellSystem>(
             let scorer = LearnedScorer::new::<S>(mlp).map_err(|e| {
                 ctx.selector_error(format!("the network does not fit `{}`: {e}", S::NAME))
             })?;
-            let sel = IndexedSelector::new(sys, scorer, buffers.storage()).map_err(index_error)?;
+            let mut prepared = vec![[0.0; 4]; ctx.options.capacity];
+            let sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
+                .map_err(index_error)?;
             with_planner(problem, sel, ctx)
         }
         "exact" => {
@@ -740,7 +742,9 @@ fn with_selector<S: ShellSystem>(
                     S::NAME
                 )));
             };
-            let sel = IndexedSelector::new(sys, scorer, buffers.storage()).map_err(index_error)?;
+            let mut prepared = vec![[0.0; 4]; ctx.options.capacity];
+            let sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
+                .map_err(index_error)?;
             with_planner(problem, sel, ctx)
         }
         other => Err(RunError::UnknownSelector {

@@ -39,6 +39,9 @@ impl Link {
 pub struct KdNode<X> {
     lo: X,
     hi: X,
+    /// The smallest key ([`PointSource::key`]) of the subtree's points, or
+    /// below it after removals; `+∞` when it has held none.
+    key_lo: f32,
     split: f32,
     /// Inner node: index of the left child (the right one follows it).
     /// Leaf: first id of the list, or `END`.
@@ -54,6 +57,7 @@ impl<X: Vector> KdNode<X> {
     pub const EMPTY: Self = KdNode {
         lo: X::ZERO,
         hi: X::ZERO,
+        key_lo: f32::INFINITY,
         split: 0.0,
         child: END,
         count: 0,
@@ -73,6 +77,7 @@ impl<X: Vector> KdNode<X> {
         KdNode {
             lo,
             hi,
+            key_lo: f32::INFINITY,
             split: 0.0,
             child: END,
             count: 0,
@@ -112,8 +117,18 @@ impl<X: Vector> KdNode<X> {
         &self.hi
     }
 
+    /// A lower bound on the keys ([`PointSource::key`]) of the subtree's
+    /// points: their minimum when they were inserted (removals leave it
+    /// unchanged, so it may be lower than the minimum of the points left).
     #[inline]
-    fn extend(&mut self, x: &X) {
+    pub fn key_lo(&self) -> f32 {
+        self.key_lo
+    }
+
+    #[inline]
+    fn extend(&mut self, x: &X, key: f32) {
+        // `min` ignores a NaN key: the bound stays a bound of the others.
+        self.key_lo = self.key_lo.min(key);
         for ((l, h), &v) in self
             .lo
             .as_mut()
@@ -360,11 +375,12 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             self.remove(src, id);
         }
         let x = self.metric.canonical(&x);
+        let key = src.key(id);
         let mut n = 0usize;
         let mut depth = 0u32;
         loop {
             let node = &mut self.nodes[n];
-            node.extend(&x);
+            node.extend(&x, key);
             node.count += 1;
             if !node.is_inner() {
                 break;
@@ -467,7 +483,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                     let p = self.metric.canonical(&p);
                     let right = goes_right(p.as_ref()[dim], value);
                     let s = c + usize::from(right);
-                    self.nodes[s].extend(&p);
+                    self.nodes[s].extend(&p, src.key(id));
                     s
                 }
                 // A point the source lost: keep it linked (searches skip it).
@@ -578,7 +594,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                 while id != END {
                     let next = self.links[id as usize].0;
                     if let Some(p) = src.point(id) {
-                        fresh.extend(&self.metric.canonical(&p));
+                        fresh.extend(&self.metric.canonical(&p), src.key(id));
                     }
                     self.links[id as usize] = Link(head);
                     head = id;
@@ -699,10 +715,11 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         let fresh = KdNode::<X>::empty_leaf(END);
         node.lo = fresh.lo;
         node.hi = fresh.hi;
+        node.key_lo = fresh.key_lo;
         let mut id = node.child;
         while id != END {
             if let Some(p) = src.point(id) {
-                node.extend(&self.metric.canonical(&p));
+                node.extend(&self.metric.canonical(&p), src.key(id));
             }
             id = self.links[id as usize].0;
         }
@@ -734,6 +751,11 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                     {
                         assert!(l <= v && v <= h, "point outside its leaf box");
                     }
+                    let key = src.key(id);
+                    assert!(
+                        key.is_nan() || node.key_lo <= key,
+                        "key below its leaf's bound"
+                    );
                     id = self.links[id as usize].0;
                 }
                 assert_eq!(k, node.count);
@@ -744,6 +766,9 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                 assert_eq!(self.nodes[c].parent as usize, n);
                 assert_eq!(self.nodes[c + 1].parent as usize, n);
                 assert_eq!(node.count, self.nodes[c].count + self.nodes[c + 1].count);
+                for k in [c, c + 1] {
+                    assert!(node.key_lo <= self.nodes[k].key_lo || self.nodes[k].count == 0);
+                }
                 stack.push(c);
                 stack.push(c + 1);
             }

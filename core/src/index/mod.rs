@@ -120,12 +120,27 @@ impl core::error::Error for IndexError {}
 pub trait PointSource<X> {
     /// The point with this id, or `None` when there is none.
     fn point(&self, id: u32) -> Option<X>;
+
+    /// A scalar the index keeps a per-cell lower bound of
+    /// ([`KdNode::key_lo`]), so that searches can bound a rule that adds
+    /// it to a distance; for a tree, the node's cost-to-come. A point's key
+    /// must not change while it is indexed. The default is 0.
+    #[inline]
+    fn key(&self, _id: u32) -> f32 {
+        0.0
+    }
 }
 
 impl<X: Vector, U: Vector> PointSource<X> for Tree<'_, X, U> {
     #[inline]
     fn point(&self, id: u32) -> Option<X> {
         self.slot(id as usize).map(|n| n.state)
+    }
+
+    /// The node's cost-to-come (it never changes while the node lives).
+    #[inline]
+    fn key(&self, id: u32) -> f32 {
+        self.slot(id as usize).map_or(0.0, |n| n.cost)
     }
 }
 

@@ -20,8 +20,9 @@ const POINT: u32 = 1 << 31;
 /// What a best-first search asks of its user.
 pub trait Visitor<X> {
     /// A value never above the bound of any point whose canonical
-    /// coordinates lie in `[lo, hi]` (see [`super::Metric::box_distance`]).
-    fn box_bound(&mut self, lo: &X, hi: &X) -> f32;
+    /// coordinates lie in `[lo, hi]` (see [`super::Metric::box_distance`])
+    /// and whose key ([`super::PointSource::key`]) is at least `key_lo`.
+    fn box_bound(&mut self, lo: &X, hi: &X, key_lo: f32) -> f32;
 
     /// The lower bound of point `id`, or `None` to skip it (a filter).
     fn point_bound(&mut self, id: u32) -> Option<f32>;
@@ -71,7 +72,7 @@ impl<X: Vector> KdIndex<'_, X> {
         // The entry to process next without a trip through the heap: the
         // nearer child of the node just expanded, when nothing queued is nearer.
         let mut next = Some(HeapItem::new(
-            sane(visitor.box_bound(root.lo(), root.hi())),
+            sane(visitor.box_bound(root.lo(), root.hi(), root.key_lo())),
             0,
         ));
         loop {
@@ -124,7 +125,7 @@ impl<X: Vector> KdIndex<'_, X> {
                 let mut kids = [None, None];
                 for (slot, k) in kids.iter_mut().zip([c, c + 1]) {
                     if let Some(child) = nodes.get(k).filter(|n| n.count() > 0) {
-                        let lb = sane(visitor.box_bound(child.lo(), child.hi()));
+                        let lb = sane(visitor.box_bound(child.lo(), child.hi(), child.key_lo()));
                         if lb <= bound {
                             *slot = Some(HeapItem::new(lb, k as u32));
                         }
@@ -242,7 +243,7 @@ struct Knn<'a, P: ?Sized, X, F> {
 }
 
 impl<P: PointSource<X> + ?Sized, X: Vector, F: FnMut(u32) -> bool> Visitor<X> for Knn<'_, P, X, F> {
-    fn box_bound(&mut self, lo: &X, hi: &X) -> f32 {
+    fn box_bound(&mut self, lo: &X, hi: &X, _key_lo: f32) -> f32 {
         self.metric.box_distance(lo, hi, &self.target)
     }
 
@@ -293,7 +294,7 @@ struct Ball<'a, P: ?Sized, X, F> {
 }
 
 impl<P: PointSource<X> + ?Sized, X: Vector, F: FnMut(u32, f32)> Visitor<X> for Ball<'_, P, X, F> {
-    fn box_bound(&mut self, lo: &X, hi: &X) -> f32 {
+    fn box_bound(&mut self, lo: &X, hi: &X, _key_lo: f32) -> f32 {
         self.metric.box_distance(lo, hi, &self.target)
     }
 

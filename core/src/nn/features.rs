@@ -21,11 +21,11 @@
 //! The same functions build the training set on the host and the network's
 //! inputs in core, so the two can never disagree.
 
-use crate::math::{angle_diff, cos, sin, sqrt};
+use crate::math::{ln_1p_approx, sqrt};
 use crate::system::dubins::DubinsCar;
 use crate::system::pendulum::DoublePendulum;
 use crate::system::trailer::Trailer;
-use crate::system::System;
+use crate::system::{Prepared, System};
 
 /// Which feature map a network was trained on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -70,12 +70,22 @@ pub const DUBINS_RADIAL_SCALE: f32 = 1.0;
 /// leaves a few centimetres per level exactly where the Dubins cost changes
 /// fastest and the selector's candidates lie (within a few turning radii).
 /// The compression spends the levels evenly in relative distance instead.
+///
+/// The logarithm is [`ln_1p_approx`] (within 10⁻⁴ of `ln(1 + r/r₀)`,
+/// plain `f32` arithmetic, so every target computes the same features);
+/// below `r = 0.1 r₀`, where that absolute error would be large relative
+/// to `r`, the factor is the series `1 − u/2 + u²/3 − u³/4 + u⁴/5`
+/// (`u = r/r₀`), within `u⁵/6 < 2·10⁻⁶` of it there. Either way the
+/// compressed offset is within 10⁻⁴ of `r₀ ln(1 + r/r₀)`.
 pub fn radial_compression(r: f32) -> f32 {
     let r0 = DUBINS_RADIAL_SCALE;
-    if r.is_finite() && r > 1e-6 {
-        r0 * libm::log1pf(r / r0) / r
-    } else {
+    let u = r / r0;
+    if !(r.is_finite() && r > 0.0) {
         1.0
+    } else if u < 0.1 {
+        1.0 - u * (0.5 - u * (1.0 / 3.0 - u * (0.25 - u * 0.2)))
+    } else {
+        r0 * ln_1p_approx(u) / r
     }
 }
 
@@ -92,7 +102,31 @@ pub trait Featurize: System {
 
     /// Writes the features of the transition `from → to` into `out[..feature_dim(kind)]`.
     /// `out` must be at least that long; shorter buffers are left untouched.
-    fn features(&self, kind: FeatureKind, from: &Self::State, to: &Self::State, out: &mut [f32]);
+    fn features(&self, kind: FeatureKind, from: &Self::State, to: &Self::State, out: &mut [f32]) {
+        let (pf, pt) = (self.prepare(from), self.prepare(to));
+        self.features_prepared(kind, from, &pf, to, &pt, out);
+    }
+
+    /// [`Featurize::features`] from states prepared with
+    /// [`System::prepare`] (`pf`, `pt`), which supply every cosine and sine
+    /// the feature map needs: no transcendental per pair. `features` is
+    /// this with the states prepared on the spot, so the two agree bit for
+    /// bit.
+    fn features_prepared(
+        &self,
+        kind: FeatureKind,
+        from: &Self::State,
+        pf: &Prepared,
+        to: &Self::State,
+        pt: &Prepared,
+        out: &mut [f32],
+    );
+}
+
+/// `(cos(b − a), sin(b − a))` from `(cos a, sin a)` and `(cos b, sin b)`.
+#[inline]
+fn cos_sin_diff(ca: f32, sa: f32, cb: f32, sb: f32) -> (f32, f32) {
+    (cb * ca + sb * sa, sb * ca - cb * sa)
 }
 
 impl Featurize for DubinsCar {
@@ -116,7 +150,19 @@ impl Featurize for DubinsCar {
         }
     }
 
-    fn features(&self, kind: FeatureKind, a: &[f32; 3], b: &[f32; 3], out: &mut [f32]) {
+    /// Canonical: with `pa = [cos θa, sin θa, …]` (the car's
+    /// [`System::prepare`]), the goal offset in the start's frame, scaled
+    /// by [`radial_compression`], and `cos/sin(θb − θa)` from the
+    /// angle-difference identities.
+    fn features_prepared(
+        &self,
+        kind: FeatureKind,
+        a: &[f32; 3],
+        pa: &Prepared,
+        b: &[f32; 3],
+        pb: &Prepared,
+        out: &mut [f32],
+    ) {
         let omega = self.params().turn_rate;
         match kind {
             FeatureKind::Raw => {
@@ -127,11 +173,11 @@ impl Featurize for DubinsCar {
             FeatureKind::Canonical => {
                 if let Some(o) = out.get_mut(..5) {
                     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-                    let (c, s) = (cos(a[2]), sin(a[2]));
+                    let (c, s) = (pa[0], pa[1]);
                     let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
                     let k = radial_compression(sqrt(lx * lx + ly * ly));
-                    let dth = angle_diff(b[2], a[2]);
-                    o.copy_from_slice(&[lx * k, ly * k, cos(dth), sin(dth), omega]);
+                    let (cd, sd) = cos_sin_diff(c, s, pb[0], pb[1]);
+                    o.copy_from_slice(&[lx * k, ly * k, cd, sd, omega]);
                 }
             }
         }
@@ -172,7 +218,19 @@ impl Featurize for Trailer {
         }
     }
 
-    fn features(&self, kind: FeatureKind, a: &[f32; 4], b: &[f32; 4], out: &mut [f32]) {
+    /// Canonical: with `pa = [cos θ1, sin θ1, cos h, sin h]` (the
+    /// trailer's [`System::prepare`], `h` the hitch angle), the goal in the
+    /// tractor's frame, `cos/sin(θ1b − θ1a)` from the angle-difference
+    /// identities, and the cosines and sines of both hitch angles.
+    fn features_prepared(
+        &self,
+        kind: FeatureKind,
+        a: &[f32; 4],
+        pa: &Prepared,
+        b: &[f32; 4],
+        pb: &Prepared,
+        out: &mut [f32],
+    ) {
         let (omega, l2) = (self.params().turn_rate, self.params().trailer_wheelbase);
         let Some(o) = out.get_mut(..10) else {
             return;
@@ -183,18 +241,17 @@ impl Featurize for Trailer {
             }
             FeatureKind::Canonical => {
                 let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-                let (c, s) = (cos(a[2]), sin(a[2]));
-                let dth = angle_diff(b[2], a[2]);
-                let (h0, h1) = (self.hitch_angle(a), self.hitch_angle(b));
+                let (c, s) = (pa[0], pa[1]);
+                let (cd, sd) = cos_sin_diff(c, s, pb[0], pb[1]);
                 o.copy_from_slice(&[
                     c * dx + s * dy,
                     -s * dx + c * dy,
-                    cos(dth),
-                    sin(dth),
-                    cos(h0),
-                    sin(h0),
-                    cos(h1),
-                    sin(h1),
+                    cd,
+                    sd,
+                    pa[2],
+                    pa[3],
+                    pb[2],
+                    pb[3],
                     omega,
                     l2,
                 ]);
@@ -244,7 +301,17 @@ impl Featurize for DoublePendulum {
         }
     }
 
-    fn features(&self, kind: FeatureKind, a: &[f32; 4], b: &[f32; 4], out: &mut [f32]) {
+    /// Canonical: with `pa = [cos θ1, sin θ1, cos θ2, sin θ2]` (the
+    /// pendulum's [`System::prepare`]), every angle as its cosine and sine.
+    fn features_prepared(
+        &self,
+        kind: FeatureKind,
+        a: &[f32; 4],
+        pa: &Prepared,
+        b: &[f32; 4],
+        pb: &Prepared,
+        out: &mut [f32],
+    ) {
         let (t1, t2) = (self.params().torque1_max, self.params().torque2_max);
         match kind {
             FeatureKind::Raw => {
@@ -255,20 +322,8 @@ impl Featurize for DoublePendulum {
             FeatureKind::Canonical => {
                 if let Some(o) = out.get_mut(..14) {
                     o.copy_from_slice(&[
-                        cos(a[0]),
-                        sin(a[0]),
-                        a[1],
-                        cos(a[2]),
-                        sin(a[2]),
-                        a[3],
-                        cos(b[0]),
-                        sin(b[0]),
-                        b[1],
-                        cos(b[2]),
-                        sin(b[2]),
-                        b[3],
-                        t1,
-                        t2,
+                        pa[0], pa[1], a[1], pa[2], pa[3], a[3], pb[0], pb[1], b[1], pb[2], pb[3],
+                        b[3], t1, t2,
                     ]);
                 }
             }
@@ -279,6 +334,7 @@ impl Featurize for DoublePendulum {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::{cos, sin};
 
     #[test]
     fn canonical_features_are_invariant_under_rigid_motions() {
@@ -315,7 +371,10 @@ mod tests {
         for r in [0.0f32, 1e-7, 0.01, 0.1, 1.0, 5.0, 30.0, 1e6] {
             car.features(FeatureKind::Canonical, &[0.0; 3], &[r, 0.0, 0.0], &mut f);
             let want = DUBINS_RADIAL_SCALE * libm::log1pf(r / DUBINS_RADIAL_SCALE);
-            assert!((f[0] - want).abs() <= 1e-5 * (1.0 + want), "{r}: {f:?}");
+            assert!(
+                (f[0] - want).abs() <= crate::math::LN_1P_APPROX_ERROR + 1e-6 * want,
+                "{r}: {f:?}"
+            );
             assert!(f[0] >= last && f[1] == 0.0);
             last = f[0];
         }
@@ -329,7 +388,9 @@ mod tests {
         assert!(f[0].abs() < 1e-6 && (f[1] - 0.003).abs() < 1e-5, "{f:?}");
         car.features(FeatureKind::Canonical, &[0.0; 3], &[3.0, 4.0, 0.0], &mut f);
         assert!((f[1] / f[0] - 4.0 / 3.0).abs() < 1e-5, "{f:?}");
-        assert!((f[0].hypot(f[1]) - libm::log1pf(5.0)).abs() < 1e-5);
+        assert!(
+            (f[0].hypot(f[1]) - libm::log1pf(5.0)).abs() < 2.0 * crate::math::LN_1P_APPROX_ERROR
+        );
         assert_eq!(radial_compression(f32::NAN), 1.0);
         assert_eq!(radial_compression(f32::INFINITY), 1.0);
     }

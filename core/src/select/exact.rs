@@ -31,7 +31,7 @@
 
 use super::TransitionScorer;
 use crate::system::dubins::DubinsCar;
-use crate::system::System;
+use crate::system::{Prepared, PreparedState, System};
 use dubins_paths::f32::{DubinsPath, PosRot};
 
 /// The length of the shortest Dubins path from pose `from` to pose `to`
@@ -65,10 +65,15 @@ pub fn dubins_length(from: &[f32; 3], to: &[f32; 3], rho: f32) -> f32 {
 /// the Dubins length with radius `1 / turn_rate` over `speed_max`, never
 /// below [`System::time_lower_bound`].
 pub fn dubins_time(car: &DubinsCar, from: &[f32; 3], to: &[f32; 3]) -> f32 {
+    let lb = car.time_lower_bound(from, to);
+    dubins_time_above(car, from, to, lb)
+}
+
+/// The Dubins time, never below `lb`.
+fn dubins_time_above(car: &DubinsCar, from: &[f32; 3], to: &[f32; 3], lb: f32) -> f32 {
     let p = car.params();
     let len = dubins_length(from, to, 1.0 / p.turn_rate);
     let t = len / p.speed_max;
-    let lb = car.time_lower_bound(from, to);
     if t.is_nan() {
         f32::INFINITY
     } else {
@@ -105,6 +110,34 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
 
     fn lower_bound(&self, car: &DubinsCar, from: &[f32; 3], to: &[f32; 3]) -> f32 {
         car.time_lower_bound(from, to)
+    }
+
+    fn prepares(&self) -> bool {
+        true
+    }
+
+    fn score_prepared(
+        &mut self,
+        car: &DubinsCar,
+        from: &[[f32; 3]],
+        prepared: &[Prepared],
+        to: &PreparedState<[f32; 3]>,
+        out: &mut [f32],
+    ) {
+        for ((o, x), p) in out.iter_mut().zip(from).zip(prepared) {
+            let lb = car.time_lower_bound_prepared(x, p, &to.state, &to.prepared);
+            *o = dubins_time_above(car, x, &to.state, lb);
+        }
+    }
+
+    fn lower_bound_prepared(
+        &self,
+        car: &DubinsCar,
+        from: &[f32; 3],
+        prepared: &Prepared,
+        to: &PreparedState<[f32; 3]>,
+    ) -> f32 {
+        car.time_lower_bound_prepared(from, prepared, &to.state, &to.prepared)
     }
 
     fn lower_bound_box(&self, car: &DubinsCar, lo: &[f32; 3], hi: &[f32; 3], to: &[f32; 3]) -> f32 {

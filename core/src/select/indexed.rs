@@ -30,7 +30,7 @@
 
 use super::{scan, Choice, NodeSelector, Query, SelectorFull, TransitionScorer, TreeOf, BATCH};
 use crate::index::{IndexError, IndexStorage, KdIndex, Metric, Visitor};
-use crate::system::{System, Vector};
+use crate::system::{Prepared, PreparedState, System, Vector};
 use crate::tree::NodeId;
 
 /// Bucket size of the selector's index (measured: see the selection benchmark).
@@ -42,6 +42,12 @@ pub struct IndexedSelector<'s, X, Sc> {
     /// The scorer.
     pub scorer: Sc,
     index: KdIndex<'s, X>,
+    /// Per node id, the node's [`Prepared`] quantities, when the scorer
+    /// [`prepares`](TransitionScorer::prepares) and the caller gave room
+    /// for them ([`IndexedSelector::with_prepared`]); empty otherwise, and
+    /// then a search prepares the states it bounds as it goes (the same
+    /// bits, more work).
+    prepared: &'s mut [Prepared],
     /// Candidates scored so far (for benchmarks).
     pub scored: u64,
     /// Queries answered so far.
@@ -73,10 +79,30 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         Ok(IndexedSelector {
             scorer,
             index: KdIndex::new(storage, Metric::of(system), bucket)?,
+            prepared: &mut [],
             scored: 0,
             queries: 0,
             fallbacks: 0,
         })
+    }
+
+    /// [`IndexedSelector::new`] that also keeps each node's [`Prepared`]
+    /// quantities in `prepared` (one entry per node id, as many as the
+    /// storage's `links`), computed once when the node is inserted, so
+    /// that bounding and scoring a node evaluates no transcendental for
+    /// it. Refuses a slice shorter than the links.
+    pub fn with_prepared<S: System<State = X>>(
+        system: &S,
+        scorer: Sc,
+        storage: IndexStorage<'s, X>,
+        prepared: &'s mut [Prepared],
+    ) -> Result<Self, IndexError> {
+        if prepared.len() < storage.links.len() {
+            return Err(IndexError::BadStorage);
+        }
+        let mut sel = Self::new(system, scorer, storage)?;
+        sel.prepared = prepared;
+        Ok(sel)
     }
 
     /// The index (for its metric queries, e.g. SST's neighbourhoods).
@@ -103,11 +129,17 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
     /// is not finite (the planner then reports a full tree).
     fn inserted(
         &mut self,
-        _system: &S,
+        system: &S,
         tree: &TreeOf<'_, S>,
         id: NodeId,
     ) -> Result<(), SelectorFull> {
-        self.index.insert(tree, id.0).map_err(|_| SelectorFull)
+        self.index.insert(tree, id.0).map_err(|_| SelectorFull)?;
+        if self.scorer.prepares() {
+            if let (Some(slot), Some(node)) = (self.prepared.get_mut(id.index()), tree.get(id)) {
+                *slot = system.prepare(&node.state);
+            }
+        }
+        Ok(())
     }
 
     fn removed(&mut self, _system: &S, tree: &TreeOf<'_, S>, id: NodeId) {
@@ -128,13 +160,26 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
             return id;
         }
         let limit = self.scorer.batch_hint().clamp(1, BATCH);
+        let prepares = self.scorer.prepares();
+        let target = if prepares {
+            PreparedState::new(system, query.target)
+        } else {
+            PreparedState {
+                state: *query.target,
+                prepared: [0.0; 4],
+            }
+        };
         let mut v = Search {
             scorer: &mut self.scorer,
             system,
             tree,
             query,
+            target,
+            cache: if prepares { &*self.prepared } else { &[] },
+            prepares,
             choice: Choice::new(query),
             states: [S::State::default(); BATCH],
+            prepared: [[0.0; 4]; BATCH],
             ids: [NodeId(0); BATCH],
             costs: [0.0; BATCH],
             scores: [0.0; BATCH],
@@ -154,8 +199,13 @@ struct Search<'a, 't, S: System, Sc> {
     system: &'a S,
     tree: &'a TreeOf<'t, S>,
     query: &'a Query<'a, S::State>,
+    target: PreparedState<S::State>,
+    /// The nodes' prepared quantities, if kept (else prepared on the fly).
+    cache: &'a [Prepared],
+    prepares: bool,
     choice: Choice,
     states: [S::State; BATCH],
+    prepared: [Prepared; BATCH],
     ids: [NodeId; BATCH],
     costs: [f32; BATCH],
     scores: [f32; BATCH],
@@ -164,23 +214,48 @@ struct Search<'a, 't, S: System, Sc> {
     scored: usize,
 }
 
-impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S, Sc> {
+impl<S: System, Sc: TransitionScorer<S>> Search<'_, '_, S, Sc> {
+    /// The prepared quantities of node `id` with state `x`: kept, computed,
+    /// or (for a scorer that does not read them) zeros.
     #[inline]
-    fn box_bound(&mut self, lo: &S::State, hi: &S::State) -> f32 {
-        self.scorer
-            .lower_bound_box(self.system, lo, hi, self.query.target)
+    fn prepared_of(&self, id: u32, x: &S::State) -> Prepared {
+        if !self.prepares {
+            return [0.0; 4];
+        }
+        match self.cache.get(id as usize) {
+            Some(p) => *p,
+            None => self.system.prepare(x),
+        }
+    }
+}
+
+impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S, Sc> {
+    /// The rule's value bound ([`Choice::value_bound`]) at the scorer's
+    /// cell bound and the cell's smallest cost-to-come; `+∞` for a cell
+    /// whose nodes all fail the query's cost filter.
+    #[inline]
+    fn box_bound(&mut self, lo: &S::State, hi: &S::State, cost_lo: f32) -> f32 {
+        if cost_lo >= self.query.cost_below {
+            return f32::INFINITY;
+        }
+        let score = self
+            .scorer
+            .lower_bound_box(self.system, lo, hi, self.query.target);
+        self.choice.value_bound(score, cost_lo)
     }
 
+    /// The rule's value bound at the scorer's bound and the node's cost.
     #[inline]
     fn point_bound(&mut self, id: u32) -> Option<f32> {
         let node = self.tree.slot(id as usize)?;
         if !self.query.admits(node.is_active(), node.cost) {
             return None;
         }
-        Some(
+        let prepared = self.prepared_of(id, &node.state);
+        let score =
             self.scorer
-                .lower_bound(self.system, &node.state, self.query.target),
-        )
+                .lower_bound_prepared(self.system, &node.state, &prepared, &self.target);
+        Some(self.choice.value_bound(score, node.cost))
     }
 
     #[inline]
@@ -190,6 +265,7 @@ impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S,
         };
         let n = self.n.min(BATCH - 1);
         self.states[n] = node.state;
+        self.prepared[n] = self.prepared_of(id, &node.state);
         self.ids[n] = NodeId(id);
         self.costs[n] = node.cost;
         self.n = n + 1;
@@ -209,10 +285,11 @@ impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S,
         if n == 0 {
             return false;
         }
-        self.scorer.score_batch(
+        self.scorer.score_prepared(
             self.system,
             &self.states[..n],
-            self.query.target,
+            &self.prepared[..n],
+            &self.target,
             &mut self.scores[..n],
         );
         for i in 0..n {
@@ -423,7 +500,16 @@ mod tests {
     ) -> (u64, u64) {
         let cap = tree.capacity();
         let mut st = Storage::new(cap, DEFAULT_BUCKET);
-        let mut sel = IndexedSelector::new(p.system(), scorer.clone(), st.get()).unwrap();
+        // Every other check keeps the nodes' prepared quantities beside
+        // them; the others prepare as they go. Both must equal the scan.
+        let mut prepared = vec![[0.0f32; 4]; cap];
+        let keep = rng.chance(0.5);
+        let mut sel = if keep {
+            IndexedSelector::with_prepared(p.system(), scorer.clone(), st.get(), &mut prepared)
+                .unwrap()
+        } else {
+            IndexedSelector::new(p.system(), scorer.clone(), st.get()).unwrap()
+        };
         for (id, _) in tree.iter() {
             sel.inserted(p.system(), tree, id).unwrap();
         }

@@ -31,6 +31,7 @@ use super::{TransitionScorer, BATCH};
 use crate::nn::features::{Featurize, MAX_FEATURES};
 use crate::nn::format::WeightsError;
 use crate::nn::mlp::{FeatureVec, Mlp};
+use crate::system::{Prepared, PreparedState};
 
 /// Candidates featurised and evaluated together (stack: `CHUNK` feature
 /// vectors of [`MAX_FEATURES`] `f32`).
@@ -82,31 +83,73 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         "learned"
     }
 
+    /// Prepares each state and the target, then
+    /// [`TransitionScorer::score_prepared`].
     fn score_batch(&mut self, system: &S, from: &[S::State], to: &S::State, out: &mut [f32]) {
+        let target = PreparedState::new(system, to);
+        let mut prepared = [[0.0; 4]; CHUNK];
+        for (xs, os) in from.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            for (p, x) in prepared.iter_mut().zip(xs) {
+                *p = system.prepare(x);
+            }
+            self.score_prepared(system, xs, &prepared[..xs.len()], &target, os);
+        }
+    }
+
+    fn prepares(&self) -> bool {
+        true
+    }
+
+    /// Features from the prepared quantities ([`Featurize::features_prepared`]),
+    /// the network on chunks of up to 16 candidates, each prediction clamped to
+    /// [`System::time_lower_bound_prepared`](crate::system::System::time_lower_bound_prepared).
+    fn score_prepared(
+        &mut self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        out: &mut [f32],
+    ) {
         // A scorer built for another system (a caller bypassing `new`) must
         // not read garbage features: it falls back to the lower bound.
         let usable = self.mlp.system() == S::NAME;
         let kind = self.mlp.features();
         let mut feats: [FeatureVec; CHUNK] = [[0.0; MAX_FEATURES]; CHUNK];
-        for (xs, os) in from.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            let n = xs.len().min(os.len());
+        for ((xs, ps), os) in from
+            .chunks(CHUNK)
+            .zip(prepared.chunks(CHUNK))
+            .zip(out.chunks_mut(CHUNK))
+        {
+            let n = xs.len().min(ps.len()).min(os.len());
+            let os = &mut os[..n];
             if usable {
-                for (f, x) in feats.iter_mut().zip(xs) {
-                    system.features(kind, x, to, f);
+                for ((f, x), p) in feats.iter_mut().zip(xs).zip(ps) {
+                    system.features_prepared(kind, x, p, &to.state, &to.prepared, f);
                 }
                 self.mlp.predict_batch(&feats[..n], os);
                 self.evaluations += n as u64;
             } else {
                 os.fill(0.0);
             }
-            for (o, x) in os.iter_mut().zip(xs) {
-                *o = o.max(system.time_lower_bound(x, to));
+            for ((o, x), p) in os.iter_mut().zip(xs).zip(ps) {
+                *o = o.max(system.time_lower_bound_prepared(x, p, &to.state, &to.prepared));
             }
         }
     }
 
     fn lower_bound(&self, system: &S, from: &S::State, to: &S::State) -> f32 {
         system.time_lower_bound(from, to)
+    }
+
+    fn lower_bound_prepared(
+        &self,
+        system: &S,
+        from: &S::State,
+        prepared: &Prepared,
+        to: &PreparedState<S::State>,
+    ) -> f32 {
+        system.time_lower_bound_prepared(from, prepared, &to.state, &to.prepared)
     }
 
     fn batch_hint(&self) -> usize {

@@ -28,7 +28,7 @@ pub mod exact;
 pub mod indexed;
 pub mod learned;
 
-use crate::system::System;
+use crate::system::{Prepared, PreparedState, System};
 use crate::tree::{NodeId, Tree};
 
 /// The tree type of a system.
@@ -95,6 +95,19 @@ impl<'a, X> Query<'a, X> {
 }
 
 /// Scores the cost of reaching a target from each of a batch of states.
+///
+/// ## Prepared states
+///
+/// A scorer that evaluates many pairs against one target may want
+/// quantities of each state computed once rather than per pair (for the
+/// car, the cosine and sine of its heading): [`System::prepare`]. If
+/// [`TransitionScorer::prepares`] says so, the indexed selector keeps the
+/// prepared quantities of every node beside it and prepares each query's
+/// target once, and calls the `_prepared` methods. Those must return
+/// *exactly* what the plain methods return for the same states (a scan
+/// calls the plain ones; the two must agree bit for bit, which the
+/// selectors' equality tests check); the defaults forward to the plain
+/// methods, ignoring the prepared quantities.
 pub trait TransitionScorer<S: System> {
     /// Short name (`"euclidean"`, `"learned"`, `"exact"`).
     fn name(&self) -> &'static str;
@@ -106,6 +119,38 @@ pub trait TransitionScorer<S: System> {
     /// search. The default, 0, never prunes.
     fn lower_bound(&self, _system: &S, _from: &S::State, _to: &S::State) -> f32 {
         0.0
+    }
+
+    /// Whether the `_prepared` methods read the prepared quantities (see
+    /// the trait docs). When `false` (the default), callers may pass
+    /// anything for them, and the indexed selector does not compute them.
+    fn prepares(&self) -> bool {
+        false
+    }
+
+    /// [`TransitionScorer::score_batch`] with `prepared[i] =
+    /// system.prepare(&from[i])` and a prepared target: the same bits.
+    fn score_prepared(
+        &mut self,
+        system: &S,
+        from: &[S::State],
+        _prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        out: &mut [f32],
+    ) {
+        self.score_batch(system, from, &to.state, out)
+    }
+
+    /// [`TransitionScorer::lower_bound`] with `prepared =
+    /// system.prepare(from)` and a prepared target: the same bits.
+    fn lower_bound_prepared(
+        &self,
+        system: &S,
+        from: &S::State,
+        _prepared: &Prepared,
+        to: &PreparedState<S::State>,
+    ) -> f32 {
+        self.lower_bound(system, from, &to.state)
     }
 
     /// A value never above the score of `from → to` for *any* `from` whose
@@ -225,20 +270,33 @@ impl Choice {
         }
     }
 
-    /// A search visiting candidates in increasing lower bound `lb` of their
-    /// score may stop once `lb > prune_bound()`: no such candidate can change
-    /// the answer.
+    /// A lower bound on the rule's value (the quantity [`Choice::offer`]
+    /// minimises) of every candidate whose score is at least `score_lb`
+    /// and whose cost-to-come is at least `cost_lb`: the rule's formula at
+    /// those bounds, since every rule grows with both (its weights are not
+    /// negative), and IEEE rounding keeps that order. For
+    /// [`Rule::BestInBall`], whose answer depends on the ball, it is the
+    /// score bound itself (see [`Choice::prune_bound`]).
+    #[inline]
+    pub fn value_bound(&self, score_lb: f32, cost_lb: f32) -> f32 {
+        match self.rule {
+            Rule::Nearest | Rule::BestInBall { .. } => score_lb,
+            Rule::Weighted { distance, cost } => distance * score_lb + cost * cost_lb,
+            Rule::StateCost { cost_weight } => {
+                score_lb + cost_weight * (cost_lb - self.target_cost).max(0.0)
+            }
+        }
+    }
+
+    /// A search visiting candidates in increasing [`Choice::value_bound`]
+    /// may stop once that bound exceeds `prune_bound()`: no such candidate
+    /// can change the answer. For [`Rule::BestInBall`] the bound is on the
+    /// score: the radius once the ball holds a node (a node outside it
+    /// cannot win then), else the larger of the radius and the best score.
     pub fn prune_bound(&self) -> f32 {
         let best = self.best.map_or(f32::INFINITY, |b| b.0);
         match self.rule {
-            Rule::Nearest | Rule::StateCost { .. } => best,
-            Rule::Weighted { distance, .. } => {
-                if distance > 0.0 {
-                    best / distance
-                } else {
-                    f32::INFINITY
-                }
-            }
+            Rule::Nearest | Rule::StateCost { .. } | Rule::Weighted { .. } => best,
             Rule::BestInBall { radius } => {
                 if self.ball.is_some() {
                     radius

@@ -36,8 +36,8 @@
 //! [`System::time_lower_bound_box`] evaluates the same formula at the
 //! smallest distance and angles over an index cell.
 
-use super::{PositionGoal, System};
-use crate::math::{angle_diff, cos, sin, wrap_angle};
+use super::{PositionGoal, Prepared, System};
+use crate::math::{angle_diff, atan2_approx, cos, sin, wrap_angle, ATAN2_APPROX_ERROR};
 use crate::rng::Rng;
 use crate::world::World;
 use core::f32::consts::PI;
@@ -268,20 +268,27 @@ impl System for DubinsCar {
         goal.distance(x[0], x[1])
     }
 
-    /// [`heading_aware_length`] over `v_max` (see the module docs).
+    /// [`length_lower_bound`] over `v_max` (see the module docs).
     fn time_lower_bound(&self, a: &[f32; 3], b: &[f32; 3]) -> f32 {
-        let dx = b[0] - a[0];
-        let dy = b[1] - a[1];
-        let d = crate::math::sqrt(crate::math::norm2_sq([dx, dy]));
+        self.time_lower_bound_prepared(a, &self.prepare(a), b, &self.prepare(b))
+    }
+
+    /// `[cos θ, sin θ, 0, 0]`.
+    #[inline]
+    fn prepare(&self, x: &[f32; 3]) -> Prepared {
+        [cos(x[2]), sin(x[2]), 0.0, 0.0]
+    }
+
+    #[inline]
+    fn time_lower_bound_prepared(
+        &self,
+        a: &[f32; 3],
+        pa: &Prepared,
+        b: &[f32; 3],
+        pb: &Prepared,
+    ) -> f32 {
         let rho = 1.0 / self.params.turn_rate;
-        let turn = angle_diff(b[2], a[2]).abs();
-        let (alpha, beta) = if d > 0.0 {
-            let psi = libm::atan2f(dy, dx);
-            (angle_diff(a[2], psi).abs(), angle_diff(b[2], psi).abs())
-        } else {
-            (0.0, 0.0)
-        };
-        let t = heading_aware_length(d, turn, alpha, beta, rho) / self.params.speed_max;
+        let t = length_lower_bound(a, pa, b, pb, rho) / self.params.speed_max;
         if t.is_nan() {
             0.0
         } else {
@@ -294,15 +301,17 @@ impl System for DubinsCar {
         goal.distance(x[0], x[1]) / self.params.speed_max
     }
 
-    /// The bound of [`System::time_lower_bound`] with each of its four
-    /// inputs replaced by its smallest value over the box: the distance to
-    /// the box's rectangle, the heading gap to the box's heading interval,
-    /// and the angles between the headings and the directions from the
-    /// rectangle to `b` (an arc spanned by the rectangle's corners, as
-    /// `b` lies outside it). [`heading_aware_length`] grows with each
-    /// input, so this never exceeds the bound of a pose in the box; the
-    /// angles lose `ANGLE_SLACK` and the result `2⁻¹⁸` so that float
-    /// rounding cannot break that.
+    /// The heading-aware part of [`System::time_lower_bound`]
+    /// ([`heading_aware_length`]) with each of its four inputs replaced by
+    /// its smallest value over the box: the distance to the box's
+    /// rectangle, the heading gap to the box's heading interval, and the
+    /// angles between the headings and the directions from the rectangle
+    /// to `b` (an arc spanned by the rectangle's corners, as `b` lies
+    /// outside it). [`heading_aware_length`] grows with each input, so this
+    /// never exceeds the bound of a pose in the box (whose bound is at least
+    /// its heading-aware part); the angles lose `ANGLE_SLACK` and twice the
+    /// arctangent approximation's error, and the result `2⁻¹⁸`, so that
+    /// neither approximation nor float rounding can break that.
     fn time_lower_bound_box(&self, lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> f32 {
         let dx = (lo[0] - b[0]).max(b[0] - hi[0]).max(0.0);
         let dy = (lo[1] - b[1]).max(b[1] - hi[1]).max(0.0);
@@ -314,7 +323,12 @@ impl System for DubinsCar {
         let turn = slack(angle_diff(b[2], h_mid).abs() - h_half);
         let (alpha, beta) = if dx > 0.0 || dy > 0.0 {
             let (p_mid, p_half) = direction_arc(lo, hi, b);
-            let gap = |c: f32, half: f32| slack(angle_diff(c, p_mid).abs() - half - p_half);
+            // A point's bound may take up to 2·ATAN2_APPROX_ERROR off its
+            // true angles (its own approximation, less its margin), so the
+            // cell's angles lose that much more: the cell's bound stays
+            // below the bound of every pose inside it.
+            let margin = p_half + 2.0 * ATAN2_APPROX_ERROR;
+            let gap = |c: f32, half: f32| slack(angle_diff(c, p_mid).abs() - half - margin);
             (gap(h_mid, h_half), gap(b[2], 0.0))
         } else {
             (0.0, 0.0)
@@ -332,16 +346,28 @@ impl System for DubinsCar {
 /// Angular slack (radians) the box bound takes off its angles.
 const ANGLE_SLACK: f32 = 1e-4;
 
-/// `x − sin x` for `x ∈ [0, π]`: the length a turn of `x` radians at unit
-/// radius loses against a straight line. A series below 0.5, where the
-/// difference would cancel; increasing in `x`.
+/// A lower bound on `g(x) = x − sin x` for `x ≥ 0` (the length a turn of
+/// `x` radians at unit radius loses against a straight line), increasing
+/// on `[0, π]`, without a transcendental:
+///
+/// ```text
+/// g(x) ≥ x³/3! − x⁵/5! + x⁷/7! − x⁹/9!
+/// ```
+///
+/// *Why.* From `cos t ≤ 1` integrate four times pairwise over `[0, x]`:
+/// `sin x ≤ x`, `cos x ≥ 1 − x²/2`, `sin x ≥ x − x³/6`, … ; every partial
+/// Taylor sum of `sin` ending in a `+` term bounds it from above for all
+/// `x ≥ 0`, here the one ending in `x⁹/9!`. Its derivative is `1 − C(x)`
+/// with `C` the cosine sum to `x⁸/8!`, which stays below 1 on `(0, π]`
+/// (`C(x) − 1 = x²(−1/2 + x²/24 − x⁴/720 + x⁶/40320)`, a cubic in `x²`
+/// with no critical point, increasing from −1/2 to −0.2 at `x = π`), so the
+/// bound grows with `x`. At `x = π` it is 3.135 against `g(π) = π`.
+/// Larger inputs are clamped to π.
+#[inline]
 fn turn_loss(x: f32) -> f32 {
-    if x < 0.5 {
-        let x2 = x * x;
-        x * x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 / 5040.0))
-    } else {
-        x - crate::math::sin(x)
-    }
+    let x = x.clamp(0.0, PI);
+    let x2 = x * x;
+    x * x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0 - x2 / 362_880.0)))
 }
 
 /// A lower bound on the length of every path of curvature at most `1/ρ`
@@ -368,9 +394,10 @@ fn turn_loss(x: f32) -> f32 {
 /// for `β`, and for both ramps together when `L ≥ ρ(α + β)` (they do not
 /// overlap). ∎
 ///
-/// Every term grows with each input, so smaller inputs (as on an index
-/// cell) give a smaller bound. `core/tests/systems.rs` checks it against
-/// exact Dubins lengths.
+/// `g` is evaluated through the lower bound [`turn_loss`], which keeps
+/// every term a bound. Every term grows with each input, so smaller inputs
+/// (as on an index cell) give a smaller bound. `core/tests/systems.rs`
+/// checks it against exact Dubins lengths.
 pub fn heading_aware_length(d: f32, turn: f32, alpha: f32, beta: f32, rho: f32) -> f32 {
     let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
     let start = (rho * alpha).min(d + rho * ga);
@@ -379,16 +406,117 @@ pub fn heading_aware_length(d: f32, turn: f32, alpha: f32, beta: f32, rho: f32) 
     d.max(rho * turn).max(start).max(end).max(both)
 }
 
+/// A lower bound on the length of every forward path of curvature at most
+/// `1/ρ` from pose `a` to pose `b` (the Dubins length), from the states and
+/// their [`Prepared`] cosines and sines (`[cos θ, sin θ, …]`):
+///
+/// ```text
+/// L ≥ max( heading_aware_length(d, turn, α, β, ρ),
+///          pose_to_point(b in a's frame),  pose_to_point(a in b's reversed frame) )
+/// ```
+///
+/// The first term is [`heading_aware_length`]. The other two are
+/// *relaxations*: forgetting the goal heading leaves the shortest path from
+/// `a` to `b`'s position, forgetting the start heading the shortest path
+/// from `a`'s position to `b`, which is the reverse of a forward path of
+/// the car from `b` with its heading turned by π to `a`'s position; both
+/// are [`pose_to_point_length`]. Dropping a constraint never lengthens the
+/// shortest path, so each term bounds the Dubins length.
+///
+/// No transcendental is evaluated: the frames come from the prepared
+/// cosines and sines, `sin α = |y_a| / d` is exact, and the angles
+/// `α`, `β` go through [`atan2_approx`] less its error bound.
+#[inline]
+pub fn length_lower_bound(
+    a: &[f32; 3],
+    pa: &Prepared,
+    b: &[f32; 3],
+    pb: &Prepared,
+    rho: f32,
+) -> f32 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let (ca, sa, cb, sb) = (pa[0], pa[1], pb[0], pb[1]);
+    // b's position in a's frame, and the chord a → b in b's frame.
+    let (ax, ay) = (ca * dx + sa * dy, (ca * dy - sa * dx).abs());
+    let (bx, by) = (cb * dx + sb * dy, (cb * dy - sb * dx).abs());
+    let d = crate::math::sqrt(dx * dx + dy * dy);
+    let turn = angle_diff(b[2], a[2]).abs();
+    let heading = if d > 0.0 {
+        let alpha = (atan2_approx(ay, ax) - ATAN2_APPROX_ERROR).max(0.0);
+        let beta = (atan2_approx(by, bx) - ATAN2_APPROX_ERROR).max(0.0);
+        heading_aware_length(d, turn, alpha, beta, rho)
+    } else {
+        rho * turn
+    };
+    let forward = pose_to_point_length(ax, ay, rho);
+    let backward = pose_to_point_length(bx, by, rho);
+    heading.max(forward).max(backward)
+}
+
+/// A lower bound on the length of every forward path of curvature at most
+/// `1/ρ` from the origin, heading along `+x`, to the point `(x, y)`, any
+/// final heading, for `y ≥ 0` (mirror the point otherwise):
+///
+/// * if the point lies outside both turning circles (centres `(0, ±ρ)`,
+///   radius `ρ`), the length of the shorter of the two paths *turn at full
+///   lock, then drive straight* (LS and RS): `ρ·φ + t`, where
+///   `t = √(|p − c|² − ρ²)` is the tangent from the circle's centre `c` and
+///   `φ ∈ [0, 2π)` the turn until the heading points at `p`,
+///   `φ = angle(p − c) + atan(ρ / t)` for LS (mirrored for RS). This *is*
+///   the shortest such path: Bui, Boissonnat, Souères and Laumond
+///   ("Shortest path synthesis for Dubins non-holonomic robot", ICRA 1994)
+///   show that the shortest path to a point with free final heading is of
+///   type CS outside both circles (and CC inside one);
+/// * inside the left circle (`y ≥ 0` puts the point outside the right one)
+///   it answers 0, which is always a bound.
+///
+/// `φ` is the angle of the complex product `(p − c)·(t + iρ)`, computed
+/// with one [`atan2_approx`]: its raw value is within `ε` of an angle
+/// congruent to `φ`, and `φ` is its wrap into `[0, 2π)`; where the raw
+/// value is at least `−ε` the bound takes `max(raw − ε, 0)` (a true value
+/// just below 0 wraps to almost 2π, which that is below too), elsewhere
+/// `raw − ε + 2π`. The result loses a relative 10⁻⁶ for float rounding.
+#[inline]
+pub fn pose_to_point_length(x: f32, y: f32, rho: f32) -> f32 {
+    let r2 = rho * rho;
+    let (yl, yr) = (y - rho, y + rho);
+    let dl2 = x * x + yl * yl;
+    if dl2 < r2 || dl2.is_nan() {
+        // Inside the left circle (or NaN input).
+        return 0.0;
+    }
+    let dr2 = x * x + yr * yr;
+    let tl = crate::math::sqrt(dl2 - r2);
+    let tr = crate::math::sqrt(dr2 - r2);
+    let eps = ATAN2_APPROX_ERROR;
+    // φ = angle(p − c) + atan(ρ/t) is the angle of the product of the
+    // complex numbers (p − c) and (t + iρ): one arctangent.
+    let phi = |cx: f32, cy: f32, t: f32| {
+        let raw = atan2_approx(cx * rho + cy * t, cx * t - cy * rho);
+        if raw >= -eps {
+            (raw - eps).max(0.0)
+        } else {
+            raw - eps + crate::math::TAU
+        }
+    };
+    // LS: centre (0, ρ); RS: the mirror image, centre (0, −ρ) seen from the
+    // mirrored point (x, −y).
+    let left = rho * phi(x, yl, tl) + tl;
+    let right = rho * phi(x, -yr, tr) + tr;
+    left.min(right) * (1.0 - 1e-6)
+}
+
 /// The arc of directions from points of the rectangle `[lo, hi]` (first
 /// two coordinates) to `b`, which lies outside it, as `(centre,
-/// half-width)`, widened by [`ANGLE_SLACK`]. The directions from a convex
-/// polygon to an outside point span less than π and are bounded by those
-/// from its corners.
+/// half-width)`, widened by [`ANGLE_SLACK`] and by the error of the
+/// approximate arctangent it is computed with. The directions from a
+/// convex polygon to an outside point span less than π and are bounded by
+/// those from its corners.
 fn direction_arc(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> (f32, f32) {
     // Reference: the direction from the rectangle's nearest point.
     let nx = b[0].clamp(lo[0], hi[0]);
     let ny = b[1].clamp(lo[1], hi[1]);
-    let reference = libm::atan2f(b[1] - ny, b[0] - nx);
+    let reference = atan2_approx(b[1] - ny, b[0] - nx);
     let mut min = 0.0f32;
     let mut max = 0.0f32;
     for (cx, cy) in [
@@ -397,12 +525,12 @@ fn direction_arc(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> (f32, f32) {
         (lo[0], hi[1]),
         (hi[0], hi[1]),
     ] {
-        let off = angle_diff(libm::atan2f(b[1] - cy, b[0] - cx), reference);
+        let off = angle_diff(atan2_approx(b[1] - cy, b[0] - cx), reference);
         min = min.min(off);
         max = max.max(off);
     }
     let mid = reference + 0.5 * (min + max);
-    (mid, 0.5 * (max - min) + ANGLE_SLACK)
+    (mid, 0.5 * (max - min) + ANGLE_SLACK + ATAN2_APPROX_ERROR)
 }
 
 #[cfg(test)]

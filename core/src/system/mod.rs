@@ -44,6 +44,35 @@ where
     const DIM: usize = N;
 }
 
+/// What a system computes once per state so that the bounds and feature
+/// maps evaluated for many pairs need no transcendental per pair: for the
+/// three systems here, the cosine and sine of up to two of the state's
+/// angles (see each system's [`System::prepare`]).
+///
+/// A selector's index computes it when a node is inserted and keeps it
+/// beside the node; a query computes it once for its target.
+pub type Prepared = [f32; 4];
+
+/// A state together with its [`Prepared`] quantities.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedState<X> {
+    /// The state.
+    pub state: X,
+    /// `system.prepare(&state)`.
+    pub prepared: Prepared,
+}
+
+impl<X: Vector> PreparedState<X> {
+    /// Prepares `state` for `system`.
+    #[inline]
+    pub fn new<S: System<State = X>>(system: &S, state: &X) -> Self {
+        PreparedState {
+            state: *state,
+            prepared: system.prepare(state),
+        }
+    }
+}
+
 /// A dynamical system with its validity rules and its baseline metric.
 pub trait System {
     /// The state vector.
@@ -122,6 +151,27 @@ pub trait System {
     /// A lower bound on the obstacle-free minimum time from `a` to `b`,
     /// cheap enough to prune candidate nodes before scoring them.
     fn time_lower_bound(&self, a: &Self::State, b: &Self::State) -> f32;
+
+    /// The per-state quantities ([`Prepared`]) that
+    /// [`System::time_lower_bound_prepared`] and the system's feature maps
+    /// reuse. The default, all zeros, is for systems that need none.
+    fn prepare(&self, _x: &Self::State) -> Prepared {
+        [0.0; 4]
+    }
+
+    /// [`System::time_lower_bound`] from states prepared with
+    /// [`System::prepare`]: it must return exactly the same bits (systems
+    /// implement the unprepared form through this one, or leave this
+    /// default, which ignores the prepared quantities).
+    fn time_lower_bound_prepared(
+        &self,
+        a: &Self::State,
+        _pa: &Prepared,
+        b: &Self::State,
+        _pb: &Prepared,
+    ) -> f32 {
+        self.time_lower_bound(a, b)
+    }
 
     /// A lower bound on the time from `x` to any state of `goal` (0 inside
     /// it). Planners that prune by cost-to-come plus cost-to-go

@@ -715,6 +715,11 @@ impl System for DoublePendulum {
         (goal.tip_height - self.tip_height(x)).max(0.0)
     }
 
+    /// `[cos θ1, sin θ1, cos θ2, sin θ2]`.
+    fn prepare(&self, x: &[f32; 4]) -> super::Prepared {
+        [cos(x[0]), sin(x[0]), cos(x[2]), sin(x[2])]
+    }
+
     fn time_lower_bound(&self, a: &[f32; 4], b: &[f32; 4]) -> f32 {
         let w = self.params.velocity_max;
         let t_angle = angle_diff(b[0], a[0])

@@ -474,6 +474,12 @@ impl System for Trailer {
         goal.distance(x[0], x[1])
     }
 
+    /// `[cos θ1, sin θ1, cos h, sin h]`, `h` the hitch angle.
+    fn prepare(&self, x: &[f32; 4]) -> super::Prepared {
+        let h = self.hitch_angle(x);
+        [cos(x[2]), sin(x[2]), cos(h), sin(h)]
+    }
+
     fn time_lower_bound(&self, a: &[f32; 4], b: &[f32; 4]) -> f32 {
         let p = &self.params;
         let v = p.speed_max;
