@@ -130,10 +130,14 @@ impl DemoStorage {
     }
 }
 
-// The storage plus the firmware's stack (about 14 KB measured on the
-// Cortex-M3) must fit the LM3S6965's 64 KiB of RAM.
+/// The firmware's stack peak on the Cortex-M3, rounded up (14 360 B
+/// measured by `tests/firmware/run.sh`).
+const FIRMWARE_STACK: usize = 14_500;
+
+// The storage, the firmware's stack and 2 KiB to spare must fit the
+// LM3S6965's 64 KiB of RAM.
 const _: () = assert!(
-    DemoStorage::BYTES < 48_000,
+    DemoStorage::BYTES + FIRMWARE_STACK + 2048 <= 64 * 1024,
     "the demo storage outgrew the LM3S6965"
 );
 

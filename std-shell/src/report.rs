@@ -38,6 +38,30 @@ pub struct Improvement {
     pub cost: f32,
 }
 
+/// How far a run had got at one instant: the planner's iterations and tree
+/// size at the first check of the clock after `time_s`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Wall-clock seconds since the run started.
+    pub time_s: f64,
+    /// Iterations so far.
+    pub iterations: u64,
+    /// Live tree nodes.
+    pub nodes: usize,
+}
+
+/// What the node selector did over the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SelectionReport {
+    /// Selection queries answered.
+    pub queries: u64,
+    /// Candidate nodes scored (a network evaluation each with the learned
+    /// selector, an exact Dubins length with the exact one).
+    pub scored: u64,
+    /// `scored / queries`.
+    pub scored_per_query: f64,
+}
+
 /// The limits the run was given.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Limits {
@@ -95,6 +119,13 @@ pub struct PlanResult {
     pub limits: Limits,
     /// Every improvement of the best solution, in order.
     pub improvements: Vec<Improvement>,
+    /// Iterations and tree size at 0.25 s, 0.5 s, 1 s, 2 s, … of the run
+    /// (the planner's throughput over time).
+    #[serde(default)]
+    pub progress: Vec<Checkpoint>,
+    /// The node selector's work.
+    #[serde(default)]
+    pub selection: SelectionReport,
     /// The solution path, start first; empty when unsolved.
     pub path: Vec<PathEntry>,
 }

@@ -31,7 +31,9 @@
 use crate::dataset::{self, TreePairs};
 use crate::params;
 use crate::render::{Picture, Planar};
-use crate::report::{digest_hex, Improvement, Limits, PathEntry, PlanResult};
+use crate::report::{
+    digest_hex, Checkpoint, Improvement, Limits, PathEntry, PlanResult, SelectionReport,
+};
 use crate::scene::{Scene, SceneError, SceneProblem};
 use l4kde_core::index::{HeapItem, IndexStorage, KdNode, Link, Metric};
 use l4kde_core::nn::features::Featurize;
@@ -332,6 +334,9 @@ pub struct Clock {
     first_solution: bool,
     /// Every improvement so far.
     pub improvements: Vec<Improvement>,
+    /// Throughput checkpoints so far (see [`Clock::CHECKPOINT_FIRST_S`]).
+    pub progress: Vec<Checkpoint>,
+    next_checkpoint_s: f64,
 }
 
 impl Clock {
@@ -343,8 +348,14 @@ impl Clock {
             max_iterations,
             first_solution: false,
             improvements: Vec::new(),
+            progress: Vec::new(),
+            next_checkpoint_s: Self::CHECKPOINT_FIRST_S,
         }
     }
+
+    /// The first throughput checkpoint, in s; each next one is twice as
+    /// late (0.25 s, 0.5 s, 1 s, 2 s, …).
+    pub const CHECKPOINT_FIRST_S: f64 = 0.25;
 
     /// The clock, also stopping at the first solution when `yes`.
     pub fn stop_at_first_solution(mut self, yes: bool) -> Clock {
@@ -360,9 +371,21 @@ impl Clock {
 
 impl Monitor for Clock {
     fn should_stop(&mut self, p: &Progress) -> bool {
+        let elapsed = self.start.elapsed();
+        let t = elapsed.as_secs_f64();
+        if t >= self.next_checkpoint_s {
+            self.progress.push(Checkpoint {
+                time_s: t,
+                iterations: p.iterations,
+                nodes: p.nodes,
+            });
+            while self.next_checkpoint_s <= t {
+                self.next_checkpoint_s *= 2.0;
+            }
+        }
         self.max_iterations.is_some_and(|m| p.iterations >= m)
             || (self.first_solution && p.best_cost.is_some())
-            || self.time_limit.is_some_and(|t| self.start.elapsed() >= t)
+            || self.time_limit.is_some_and(|t| elapsed >= t)
     }
 
     fn improved(&mut self, p: &Progress) {
@@ -907,6 +930,19 @@ fn execute<S: ShellSystem, P: Planner<S>, Sel: NodeSelector<S>>(
             capacity: options.capacity,
         },
         improvements: std::mem::take(&mut clock.improvements),
+        progress: std::mem::take(&mut clock.progress),
+        selection: {
+            let st = selector.stats();
+            SelectionReport {
+                queries: st.queries,
+                scored: st.scored,
+                scored_per_query: if st.queries > 0 {
+                    st.scored as f64 / st.queries as f64
+                } else {
+                    0.0
+                },
+            }
+        },
         path,
     };
     Ok(PlanOutcome {

@@ -42,6 +42,8 @@ pub struct KdNode<X> {
     /// The smallest key ([`PointSource::key`]) of the subtree's points, or
     /// below it after removals; `+∞` when it has held none.
     key_lo: f32,
+    /// The largest key, or above it after removals; `−∞` when none.
+    key_hi: f32,
     split: f32,
     /// Inner node: index of the left child (the right one follows it).
     /// Leaf: first id of the list, or `END`.
@@ -58,6 +60,7 @@ impl<X: Vector> KdNode<X> {
         lo: X::ZERO,
         hi: X::ZERO,
         key_lo: f32::INFINITY,
+        key_hi: f32::NEG_INFINITY,
         split: 0.0,
         child: END,
         count: 0,
@@ -78,6 +81,7 @@ impl<X: Vector> KdNode<X> {
             lo,
             hi,
             key_lo: f32::INFINITY,
+            key_hi: f32::NEG_INFINITY,
             split: 0.0,
             child: END,
             count: 0,
@@ -127,8 +131,9 @@ impl<X: Vector> KdNode<X> {
 
     #[inline]
     fn extend(&mut self, x: &X, key: f32) {
-        // `min` ignores a NaN key: the bound stays a bound of the others.
+        // `min`/`max` ignore a NaN key: the bounds stay bounds of the others.
         self.key_lo = self.key_lo.min(key);
+        self.key_hi = self.key_hi.max(key);
         for ((l, h), &v) in self
             .lo
             .as_mut()
@@ -230,6 +235,9 @@ pub struct KdIndex<'s, X> {
     pub(super) nodes: &'s mut [KdNode<X>],
     pub(super) heap: &'s mut [HeapItem],
     pub(super) metric: Metric<X>,
+    /// Weight of the key in the choice of split coordinates (0: never
+    /// split on it); see [`KdIndex::set_key_weight`].
+    key_weight: f32,
     bucket: u32,
     /// Nodes handed out by bump allocation (children come in pairs).
     pub(super) used: u32,
@@ -268,6 +276,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             nodes: &mut nodes[..pool],
             heap,
             metric,
+            key_weight: 0.0,
             bucket: bucket.min(u32::MAX as usize / 16) as u32,
             used: 1,
             live_nodes: 1,
@@ -301,6 +310,24 @@ impl<'s, X: Vector> KdIndex<'s, X> {
     /// The metric the index was built with.
     pub fn metric(&self) -> &Metric<X> {
         &self.metric
+    }
+
+    /// Lets leaves split on the points' keys ([`PointSource::key`]) as on
+    /// one more coordinate, whose spread counts `weight` times (0, the
+    /// default, never splits on keys; NaN and negative weights count as 0).
+    /// For a tree indexed with its nodes' cost-to-come as keys, this makes
+    /// the index one over the *state-cost space*, where rules that add a
+    /// cost term to a distance (AO-RRT's metric, Anytime-RRT's weighted
+    /// choice) find cells homogeneous in cost, whose bounds
+    /// ([`KdNode::key_lo`]) then prune. Only later splits are affected;
+    /// searches are exact whatever the splits.
+    pub fn set_key_weight(&mut self, weight: f32) {
+        self.key_weight = if weight > 0.0 { weight } else { 0.0 };
+    }
+
+    /// The key weight ([`KdIndex::set_key_weight`]).
+    pub fn key_weight(&self) -> f32 {
+        self.key_weight
     }
 
     /// Number of points.
@@ -385,7 +412,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             if !node.is_inner() {
                 break;
             }
-            n = child_for(node, &x);
+            n = child_for(node, &x, key);
             depth += 1;
         }
         let leaf = &mut self.nodes[n];
@@ -462,6 +489,12 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                 dim = Some(i);
             }
         }
+        if self.key_weight > 0.0 {
+            let spread = (leaf.key_hi - leaf.key_lo) * self.key_weight;
+            if spread > widest {
+                dim = Some(X::DIM);
+            }
+        }
         let Some(dim) = dim else {
             return false; // all points coincide: nothing to split
         };
@@ -481,9 +514,10 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             let side = match src.point(id) {
                 Some(p) => {
                     let p = self.metric.canonical(&p);
-                    let right = goes_right(p.as_ref()[dim], value);
+                    let key = src.key(id);
+                    let right = goes_right(coordinate(&p, key, dim), value);
                     let s = c + usize::from(right);
-                    self.nodes[s].extend(&p, src.key(id));
+                    self.nodes[s].extend(&p, key);
                     s
                 }
                 // A point the source lost: keep it linked (searches skip it).
@@ -519,7 +553,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         while id != END && k < MEDIAN_SAMPLE {
             if i.is_multiple_of(stride) {
                 if let Some(p) = src.point(id) {
-                    sample[k] = self.metric.canonical(&p).as_ref()[dim];
+                    sample[k] = coordinate(&self.metric.canonical(&p), src.key(id), dim);
                     k += 1;
                 }
             }
@@ -539,8 +573,11 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         }
         let min = *s.first()?;
         let median = s[s.len() / 2];
-        let lo = leaf.lo.as_ref()[dim];
-        let hi = leaf.hi.as_ref()[dim];
+        let (lo, hi) = if dim == X::DIM {
+            (leaf.key_lo, leaf.key_hi)
+        } else {
+            (leaf.lo.as_ref()[dim], leaf.hi.as_ref()[dim])
+        };
         if median > lo {
             return Some(median);
         }
@@ -655,9 +692,10 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         }
         let by_descent = src.point(id).and_then(|p| {
             let x = self.metric.canonical(&p);
+            let key = src.key(id);
             let mut n = 0usize;
             while self.nodes[n].is_inner() {
-                n = child_for(&self.nodes[n], &x);
+                n = child_for(&self.nodes[n], &x, key);
             }
             self.unlink(n, id).then_some(n)
         });
@@ -716,6 +754,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         node.lo = fresh.lo;
         node.hi = fresh.hi;
         node.key_lo = fresh.key_lo;
+        node.key_hi = fresh.key_hi;
         let mut id = node.child;
         while id != END {
             if let Some(p) = src.point(id) {
@@ -785,9 +824,15 @@ fn goes_right(v: f32, split: f32) -> bool {
     v >= split || v.is_nan()
 }
 
-/// Which child of inner node `node` the point `x` belongs to.
+/// Coordinate `dim` of a point with key `key`: `dim == X::DIM` is the key.
 #[inline]
-fn child_for<X: Vector>(node: &KdNode<X>, x: &X) -> usize {
-    let v = x.as_ref().get(node.dim as usize).copied().unwrap_or(0.0);
+fn coordinate<X: Vector>(x: &X, key: f32, dim: usize) -> f32 {
+    x.as_ref().get(dim).copied().unwrap_or(key)
+}
+
+/// Which child of inner node `node` the point `x` with key `key` belongs to.
+#[inline]
+fn child_for<X: Vector>(node: &KdNode<X>, x: &X, key: f32) -> usize {
+    let v = coordinate(x, key, node.dim as usize);
     node.child as usize + usize::from(goes_right(v, node.split))
 }

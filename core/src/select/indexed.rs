@@ -28,7 +28,10 @@
 //! forgot a hook), the selector falls back to a full scan and counts it in
 //! [`IndexedSelector::fallbacks`].
 
-use super::{scan, Choice, NodeSelector, Query, SelectorFull, TransitionScorer, TreeOf, BATCH};
+use super::{
+    scan, Choice, NodeSelector, Query, SelectionStats, SelectorFull, TransitionScorer, TreeOf,
+    BATCH,
+};
 use crate::index::{IndexError, IndexStorage, KdIndex, Metric, Visitor};
 use crate::system::{Prepared, PreparedState, System, Vector};
 use crate::tree::NodeId;
@@ -119,6 +122,13 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
 impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_, S::State, Sc> {
     fn name(&self) -> &'static str {
         self.scorer.name()
+    }
+
+    fn stats(&self) -> SelectionStats {
+        SelectionStats {
+            queries: self.queries,
+            scored: self.scored,
+        }
     }
 
     fn clear(&mut self) {

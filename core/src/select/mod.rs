@@ -175,11 +175,25 @@ pub trait TransitionScorer<S: System> {
     }
 }
 
+/// Counts of a selector's work, for reports and benchmarks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SelectionStats {
+    /// Queries answered.
+    pub queries: u64,
+    /// Candidates scored ([`TransitionScorer::score_batch`] entries).
+    pub scored: u64,
+}
+
 /// Chooses the node to expand. Planners notify the selector of every node
 /// they add or remove, so that a selector may keep an index.
 pub trait NodeSelector<S: System> {
     /// Short name for reports.
     fn name(&self) -> &'static str;
+
+    /// The work done so far; zeros for a selector that does not count.
+    fn stats(&self) -> SelectionStats {
+        SelectionStats::default()
+    }
 
     /// Forgets every node (the planner is about to clear the tree).
     fn clear(&mut self) {}
@@ -365,18 +379,31 @@ pub struct ScanSelector<Sc> {
     pub scorer: Sc,
     /// Candidates scored so far (for benchmarks).
     pub scored: u64,
+    /// Queries answered so far.
+    pub queries: u64,
 }
 
 impl<Sc> ScanSelector<Sc> {
     /// A scanning selector around `scorer`.
     pub fn new(scorer: Sc) -> Self {
-        ScanSelector { scorer, scored: 0 }
+        ScanSelector {
+            scorer,
+            scored: 0,
+            queries: 0,
+        }
     }
 }
 
 impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for ScanSelector<Sc> {
     fn name(&self) -> &'static str {
         self.scorer.name()
+    }
+
+    fn stats(&self) -> SelectionStats {
+        SelectionStats {
+            queries: self.queries,
+            scored: self.scored,
+        }
     }
 
     fn select(
@@ -387,6 +414,7 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for ScanSelector<Sc> {
     ) -> Option<NodeId> {
         let (id, scored) = scan(&mut self.scorer, system, tree, query);
         self.scored += scored as u64;
+        self.queries += 1;
         id
     }
 }
