@@ -17,12 +17,24 @@
 //! constants ([`Channel`], up to [`PREPARED_CHANNELS`] of them, 4 KiB inside
 //! the `Mlp` on 64-bit hosts, none on the microcontrollers), so an evaluation reads them instead of decoding the bias,
 //! multiplier and shift bytes and recombining them for every sample.
+//!
+//! On x86-64, building an `Mlp` also picks the fastest [`Kernel`] this CPU
+//! runs and lays the weights out for it inside the `Mlp` (at most
+//! [`PREPARED_WORDS`](super::simd::PREPARED_WORDS) words); see
+//! [`simd`](super::simd). [`Mlp::kernel`] tells which one,
+//! [`Mlp::with_kernel`] asks for another. Every kernel gives the same bits;
+//! [`Mlp::accumulator`] (one sample, portable code) is the reference.
 
 use super::features::{FeatureKind, MAX_FEATURES};
 use super::format::{
     f32s, i32s, CostMap, LayerRecord, Requant, Weights, WeightsError, MAX_LAYERS, MAX_WIDTH,
 };
-use super::kernel::{dot, dot4, quantize_input, requant_act, sigmoid, Bounds, Channel};
+use super::kernel::{
+    dot, dot4, dot4_scalar, quantize_input, requant_act, sigmoid, Bounds, Channel,
+};
+#[cfg(target_arch = "x86_64")]
+use super::simd::{plan::Prepared, x86};
+use super::simd::{Kernel, KernelUnavailable};
 
 /// One feature vector, padded to [`MAX_FEATURES`] (only the first
 /// [`Mlp::input_dim`] entries are read).
@@ -44,6 +56,10 @@ pub struct Mlp<'a> {
     /// Per layer, where its channels start in `prepared`, or `u16::MAX`
     /// when they did not fit (or it is the last layer).
     start: [u16; MAX_LAYERS],
+    /// The kernel [`Mlp::predict_batch`] runs and its weight layout
+    /// ([`Kernel::Sse2`] or [`Kernel::Scalar`] with no layout).
+    #[cfg(target_arch = "x86_64")]
+    simd: Prepared,
 }
 
 /// How many hidden channels [`Mlp`] prepares requantisation constants for
@@ -107,7 +123,22 @@ impl<'a> Mlp<'a> {
             *st = used as u16;
             used += slots.len();
         }
+        #[cfg(target_arch = "x86_64")]
+        let simd = {
+            let mut simd = Prepared::empty();
+            for k in Kernel::PREFERENCE {
+                if !k.is_supported() || k == Kernel::Sse2 || k == Kernel::Scalar {
+                    continue;
+                }
+                if simd.prepare(&weights, k).is_ok() {
+                    break;
+                }
+            }
+            simd
+        };
         Mlp {
+            #[cfg(target_arch = "x86_64")]
+            simd,
             prepared,
             start,
             dim,
@@ -177,8 +208,19 @@ impl<'a> Mlp<'a> {
     }
 
     /// The last-layer accumulators of four feature vectors at once; equal to
-    /// four calls of [`Mlp::accumulator`].
+    /// four calls of [`Mlp::accumulator`]. (The SSE2 kernel on x86-64, the
+    /// scalar one elsewhere.)
     pub fn accumulator4(&self, x: [&FeatureVec; 4]) -> [i32; 4] {
+        self.accumulator4_by(x, dot4)
+    }
+
+    /// [`Mlp::accumulator4`] with the dot products of `dot4`.
+    #[inline(always)]
+    fn accumulator4_by(
+        &self,
+        x: [&FeatureVec; 4],
+        dot4: impl Fn(&[u8], [&[i16]; 4]) -> [i32; 4],
+    ) -> [i32; 4] {
         let mut a = [[0i16; MAX_WIDTH]; 4];
         let mut b = [[0i16; MAX_WIDTH]; 4];
         for (xa, xi) in a.iter_mut().zip(x) {
@@ -201,8 +243,8 @@ impl<'a> Mlp<'a> {
             };
             let bounds = Bounds::new(q.output.zero_point, l.relu);
             match self.prepared_layer(k, l) {
-                Some(chs) => hidden4(rows, chs.iter().copied(), inputs, next, bounds),
-                None => hidden4(rows, channels(l, q), inputs, next, bounds),
+                Some(chs) => hidden4(rows, chs.iter().copied(), inputs, next, bounds, &dot4),
+                None => hidden4(rows, channels(l, q), inputs, next, bounds, &dot4),
             }
             core::mem::swap(&mut cur, &mut next);
         }
@@ -228,23 +270,165 @@ impl<'a> Mlp<'a> {
     }
 
     /// `out[i]` ← the predicted cost of `inputs[i]`, for
-    /// `i < min(inputs.len(), out.len())`. Bit-identical to [`Mlp::predict`].
+    /// `i < min(inputs.len(), out.len())`, on [`Mlp::kernel`].
+    /// Bit-identical to [`Mlp::predict`].
     pub fn predict_batch(&self, inputs: &[FeatureVec], out: &mut [f32]) {
         let n = inputs.len().min(out.len());
         let (inputs, out) = (&inputs[..n], &mut out[..n]);
-        let mut xs = inputs.chunks_exact(4);
-        let mut os = out.chunks_exact_mut(4);
-        for (x, o) in (&mut xs).zip(&mut os) {
-            if let ([x0, x1, x2, x3], [o0, o1, o2, o3]) = (x, o) {
-                let acc = self.accumulator4([x0, x1, x2, x3]);
-                *o0 = self.cost_of(acc[0]);
-                *o1 = self.cost_of(acc[1]);
-                *o2 = self.cost_of(acc[2]);
-                *o3 = self.cost_of(acc[3]);
+        self.accumulate(inputs, |i, acc| {
+            if let Some(o) = out.get_mut(i) {
+                *o = self.cost_of(acc);
+            }
+        });
+    }
+
+    /// `out[i]` ← the last-layer accumulator of `inputs[i]` (what
+    /// [`Mlp::accumulator`] returns), for `i < min(inputs.len(), out.len())`,
+    /// on [`Mlp::kernel`].
+    pub fn accumulators(&self, inputs: &[FeatureVec], out: &mut [i32]) {
+        let n = inputs.len().min(out.len());
+        let (inputs, out) = (&inputs[..n], &mut out[..n]);
+        self.accumulate(inputs, |i, acc| {
+            if let Some(o) = out.get_mut(i) {
+                *o = acc;
+            }
+        });
+    }
+
+    /// The kernel [`Mlp::predict_batch`] and [`Mlp::accumulators`] run: on
+    /// x86-64 the first of [`Kernel::PREFERENCE`] this CPU runs and the
+    /// network fits, elsewhere [`Kernel::Scalar`].
+    pub fn kernel(&self) -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.simd.kernel
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            Kernel::Scalar
+        }
+    }
+
+    /// This network on `kernel`, with the weights laid out for it; refused
+    /// if the CPU cannot run it ([`KernelUnavailable::Cpu`]) or the network
+    /// does not fit it ([`KernelUnavailable::Network`]). The results are
+    /// the same bits on every kernel.
+    pub fn with_kernel(&self, kernel: Kernel) -> Result<Self, KernelUnavailable> {
+        if !kernel.is_supported() {
+            return Err(KernelUnavailable::Cpu(kernel));
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut m = self.clone();
+            match kernel {
+                Kernel::Scalar | Kernel::Sse2 => {
+                    m.simd.n_hidden = 0;
+                    m.simd.used = 0;
+                    m.simd.kernel = kernel;
+                }
+                k => m
+                    .simd
+                    .prepare(&self.weights, k)
+                    .map_err(|_| KernelUnavailable::Network(k))?,
+            }
+            Ok(m)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            Ok(self.clone())
+        }
+    }
+
+    /// Runs the `u8`-quad layout of `kernel` ([`Kernel::Avx512Vnni`] or
+    /// [`Kernel::AvxVnni`]) with `vpdpbusd` emulated by AVX-512BW or AVX2
+    /// instructions, so that the VNNI kernels' layout and requantisation
+    /// are tested on CPUs without VNNI. Same contract as
+    /// [`Mlp::accumulators`]. For tests; not a fast path.
+    #[doc(hidden)]
+    pub fn emulated_accumulators(
+        &self,
+        kernel: Kernel,
+        inputs: &[FeatureVec],
+        out: &mut [i32],
+    ) -> Result<(), KernelUnavailable> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut simd = Prepared::empty();
+            if !matches!(kernel, Kernel::Avx512Vnni | Kernel::AvxVnni) {
+                return Err(KernelUnavailable::Network(kernel));
+            }
+            simd.prepare(&self.weights, kernel)
+                .map_err(|_| KernelUnavailable::Network(kernel))?;
+            let done = x86::accumulate_emulated(&simd, &self.input(), inputs, |i, acc| {
+                if let Some(o) = out.get_mut(i) {
+                    *o = acc;
+                }
+            });
+            if done {
+                Ok(())
+            } else {
+                Err(KernelUnavailable::Cpu(kernel))
             }
         }
-        for (x, o) in xs.remainder().iter().zip(os.into_remainder()) {
-            *o = self.predict(x);
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (inputs, out);
+            Err(KernelUnavailable::Cpu(kernel))
+        }
+    }
+
+    /// The input quantisation, for the SIMD kernels.
+    #[cfg(target_arch = "x86_64")]
+    fn input(&self) -> x86::Input<'_> {
+        x86::Input {
+            dim: self.dim,
+            offset: &self.offset,
+            factor: &self.factor,
+            zp: self.input_zp,
+        }
+    }
+
+    /// Calls `emit(i, acc)` with the last-layer accumulator of every
+    /// `inputs[i]`, on [`Mlp::kernel`].
+    #[inline]
+    fn accumulate(&self, inputs: &[FeatureVec], mut emit: impl FnMut(usize, i32)) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            match self.simd.kernel {
+                Kernel::Scalar => self.batch4(inputs, &mut emit, dot4_scalar),
+                Kernel::Sse2 => self.batch4(inputs, &mut emit, dot4),
+                _ => {
+                    if !x86::accumulate(&self.simd, &self.input(), inputs, &mut emit) {
+                        self.batch4(inputs, &mut emit, dot4);
+                    }
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.batch4(inputs, &mut emit, dot4_scalar);
+    }
+
+    /// Four samples at a time through `dot4`, the rest one by one.
+    #[inline(always)]
+    fn batch4(
+        &self,
+        inputs: &[FeatureVec],
+        emit: &mut impl FnMut(usize, i32),
+        dot4: impl Fn(&[u8], [&[i16]; 4]) -> [i32; 4] + Copy,
+    ) {
+        let mut xs = inputs.chunks_exact(4);
+        let mut i = 0;
+        for x in &mut xs {
+            if let [x0, x1, x2, x3] = x {
+                for acc in self.accumulator4_by([x0, x1, x2, x3], dot4) {
+                    emit(i, acc);
+                    i += 1;
+                }
+            }
+        }
+        for x in xs.remainder() {
+            emit(i, self.accumulator(x));
+            i += 1;
         }
     }
 
@@ -293,6 +477,7 @@ fn hidden4<'r>(
     inputs: [&[i16]; 4],
     next: &mut [Act; 4],
     bounds: Bounds,
+    dot4: impl Fn(&[u8], [&[i16]; 4]) -> [i32; 4],
 ) {
     let [n0, n1, n2, n3] = next;
     for (o, (row, ch)) in rows.zip(chs).take(MAX_WIDTH).enumerate() {

@@ -7,6 +7,7 @@
 //!   validation into [`Weights`];
 //! * [`kernel`]: the int8 operators and the one rounding rule;
 //! * [`mlp`]: the forward pass, [`Mlp::predict`] and [`Mlp::predict_batch`];
+//! * [`simd`]: the x86-64 SIMD kernels, chosen at run time ([`Kernel`]);
 //! * [`embedded`]: the committed networks (feature `embedded-weights`);
 //! * [`golden`]: bit-exact regression vectors, checked on host and firmware.
 //!
@@ -30,6 +31,8 @@ pub mod format;
 pub mod golden;
 pub mod kernel;
 pub mod mlp;
+pub mod simd;
 
 pub use format::{Weights, WeightsError, MAX_LAYERS, MAX_WIDTH};
 pub use mlp::{FeatureVec, Mlp};
+pub use simd::{Kernel, KernelUnavailable};
