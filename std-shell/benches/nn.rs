@@ -4,34 +4,43 @@
 //! cargo bench -p l4kde --bench nn
 //! ```
 //!
-//! For hidden widths 16, 32 and 64 (the paper's 5 hidden layers, canonical
-//! Dubins features), it times per candidate, over batches of 32:
-//! `Mlp::predict_batch`, 32 single `Mlp::predict` calls, and the whole
-//! `LearnedScorer::score_batch` (features + network + lower-bound clamp);
-//! the Euclidean scorer for comparison; and 1 vs 5 hidden layers at width 32,
-//! which separates the per-layer cost from the fixed part (input features,
-//! quantisation, first and last layer) that a first-layer cache could save.
-//! Each figure is the best of 7 runs of at least 50 ms. Wall time on a
-//! shared machine is noisy; for a load-independent figure count
-//! instructions instead:
+//! First, on the embedded Dubins network (5 canonical features, 5 × 32
+//! hidden, 4 288 multiply-adds per candidate), for **every kernel this CPU
+//! runs** (`Mlp::with_kernel`): nanoseconds per candidate of
+//! `Mlp::predict_batch` at batches of 1, 4, 8 and 32, the multiply-adds
+//! per nanosecond that makes, and the speed-up over the SSE2 kernel (the
+//! path before the SIMD kernels) at the same batch, all in this process.
+//! Times are **per-thread CPU time** (`CLOCK_THREAD_CPUTIME_ID`), the best
+//! of 7 runs of at least 30 ms each, so other jobs on the machine inflate
+//! them less than wall time.
+//!
+//! Beside it, the core's peak for each kind of instruction, measured here
+//! with small assembly loops: the clock (a chain of dependent `add`s, one
+//! per cycle), and the throughput of the inner-loop pattern of each
+//! kernel on independent registers (`vpmaddwd` + `vpaddd`: 16 or 32
+//! multiply-adds; `vpdpbusd`: 32 or 64), so peak = multiply-adds per
+//! instruction × instructions per cycle × cycles per ns.
+//!
+//! Then, as before: for hidden widths 16, 32 and 64, per candidate over
+//! batches of 32, `Mlp::predict_batch` (on the kernel the `Mlp` chose),
+//! 32 single `Mlp::predict` calls and the whole `LearnedScorer::score_batch`
+//! (features + network + lower-bound clamp); the Euclidean scorer; and the
+//! features alone. For a load-independent figure count instructions:
 //!
 //! ```text
 //! cargo bench -p l4kde --bench nn --no-run
-//! valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/deps/nn-<hash> --count 32
-//! callgrind_annotate --inclusive=yes /tmp/cg.out | grep -E "predict_batch|score_batch"
+//! valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/deps/nn-<hash> --count sse2 32
+//! callgrind_annotate --inclusive=yes /tmp/cg.out | grep -E "predict_batch"
 //! ```
 //!
-//! (1 000 calls of each, 32 candidates per call.)
-//!
-//! Last, the multiply-adds of one square layer for four samples: the
-//! portable `kernel::dot4_scalar` against `kernel::dot4`, which on x86-64
-//! is the SSE2 `pmaddwd` kernel (asserted bit-exact on random rows first),
-//! to see what the hand-vectorised kernel gains.
+//! (`--count KERNEL BATCH`: 1 000 calls of `predict_batch` on the embedded
+//! Dubins network, no timing. Valgrind does not run AVX-512, so only the
+//! `sse2`, `scalar` and `avx2` kernels can be counted.)
 
 use l4kde::mlp::{DenseLayer, FloatMlp};
 use l4kde::quantise::quantise;
 use l4kde_core::nn::features::{FeatureKind, Featurize, MAX_FEATURES};
-use l4kde_core::nn::{FeatureVec, Mlp};
+use l4kde_core::nn::{FeatureVec, Kernel, Mlp};
 use l4kde_core::rng::Rng;
 use l4kde_core::select::euclidean::EuclideanScorer;
 use l4kde_core::select::learned::LearnedScorer;
@@ -80,26 +89,52 @@ fn states(n: usize, rng: &mut Rng) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// Best-of-7 nanoseconds per call of `f`, each run at least 50 ms long.
+/// Nanoseconds of CPU time this thread has used (wall time where that is
+/// not available).
+fn now_ns() -> u128 {
+    #[cfg(target_os = "linux")]
+    {
+        #[repr(C)]
+        struct Timespec {
+            sec: i64,
+            nsec: i64,
+        }
+        extern "C" {
+            fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
+        }
+        const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+        let mut t = Timespec { sec: 0, nsec: 0 };
+        // SAFETY: `clock_gettime` writes one `struct timespec` (two
+        // 64-bit fields on 64-bit Linux) through a valid pointer.
+        if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
+            return t.sec as u128 * 1_000_000_000 + t.nsec as u128;
+        }
+    }
+    use std::sync::OnceLock;
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_nanos()
+}
+
+/// Best-of-7 nanoseconds per call of `f`, each run at least 30 ms long.
 fn time(mut f: impl FnMut()) -> f64 {
     let mut iters = 1u64;
     loop {
-        let t = Instant::now();
+        let t = now_ns();
         for _ in 0..iters {
             f();
         }
-        if t.elapsed().as_millis() >= 50 {
+        if now_ns() - t >= 30_000_000 {
             break;
         }
         iters *= 2;
     }
     (0..7)
         .map(|_| {
-            let t = Instant::now();
+            let t = now_ns();
             for _ in 0..iters {
                 f();
             }
-            t.elapsed().as_nanos() as f64 / iters as f64
+            (now_ns() - t) as f64 / iters as f64
         })
         .fold(f64::INFINITY, f64::min)
 }
@@ -142,84 +177,346 @@ fn bench_network(label: &str, bytes: &[u8], rng: &mut Rng) {
     });
     let n = BATCH as f64;
     println!(
-        "{label:<28} predict_batch {:7.1} ns/cand   predict {:7.1} ns/cand   LearnedScorer {:7.1} ns/cand",
+        "{label:<28} predict_batch {:7.1} ns/cand ({:<11})  predict {:7.1} ns/cand   LearnedScorer {:7.1} ns/cand",
         batch / n,
+        mlp.kernel().name(),
         single / n,
         score / n
     );
 }
 
-/// `--count W`: no timing; 1 000 batches of `predict_batch` and of
-/// `LearnedScorer::score_batch` for width `W`, to count instructions with
-/// `valgrind --tool=callgrind` (load-independent, unlike wall time).
-fn count(width: usize) {
+/// `--count KERNEL BATCH [CALLS]`: no timing; 1 000 (or `CALLS`) calls of `predict_batch` on
+/// the embedded Dubins network (a random 5 × 32 one without the feature)
+/// with the kernel named `KERNEL`, for `valgrind --tool=callgrind`.
+fn count(kernel: &str, batch: usize, calls: usize) {
     let mut rng = Rng::seed(42);
-    let bytes = network(&[width; 5], &mut rng);
+    let bytes = dubins_bytes(&mut rng);
     let mlp = Mlp::parse(&bytes, "dubins").expect("parse");
-    let car = DubinsCar::default();
-    let from = states(BATCH, &mut rng);
-    let to = states(1, &mut rng)[0];
-    let mut feats = [[0.0f32; MAX_FEATURES]; BATCH];
-    for (f, x) in feats.iter_mut().zip(&from) {
-        car.features(mlp.features(), x, &to, f);
-    }
-    let mut out = [0.0f32; BATCH];
-    let mut scorer = LearnedScorer::new::<DubinsCar>(mlp.clone()).expect("scorer");
-    for _ in 0..1000 {
+    let k = Kernel::ALL
+        .into_iter()
+        .find(|k| k.name() == kernel)
+        .unwrap_or_else(|| panic!("no kernel {kernel}"));
+    let mlp = mlp.with_kernel(k).expect("kernel");
+    let feats = dubins_features(&mlp, batch, &mut rng);
+    let mut out = vec![0.0f32; batch];
+    for _ in 0..calls {
         mlp.predict_batch(black_box(&feats), black_box(&mut out));
-        scorer.score_batch(&car, black_box(&from), black_box(&to), &mut out);
     }
     black_box(&out);
 }
 
-/// One `w × w` layer's multiply-adds for four samples: the portable
-/// `kernel::dot4_scalar` against `kernel::dot4`, which is the SSE2
-/// `pmaddwd` kernel on x86-64 (bit-exactness asserted on random rows first).
-#[cfg(target_arch = "x86_64")]
-fn bench_sse2(rng: &mut Rng) {
-    use l4kde_core::nn::kernel::{dot4, dot4_scalar};
-    for w in [16usize, 32, 64, 128] {
-        let rows: Vec<u8> = (0..w * w).map(|_| rng.below(256) as u8).collect();
-        let xs: Vec<Vec<i16>> = (0..4)
-            .map(|_| (0..w).map(|_| rng.below(511) as i16 - 255).collect())
-            .collect();
-        let x = [&xs[0][..], &xs[1][..], &xs[2][..], &xs[3][..]];
-        for r in rows.chunks(w) {
-            assert_eq!(dot4_scalar(r, x), dot4(r, x), "SSE2 kernel differs");
+/// The embedded Dubins network's bytes (a random 5 × 32 network when the
+/// `embedded-weights` feature is off).
+fn dubins_bytes(rng: &mut Rng) -> Vec<u8> {
+    #[cfg(feature = "embedded-weights")]
+    {
+        let _ = rng;
+        l4kde_core::nn::embedded::DUBINS_WEIGHTS.to_vec()
+    }
+    #[cfg(not(feature = "embedded-weights"))]
+    {
+        network(&[32; 5], rng)
+    }
+}
+
+/// `n` feature vectors of random Dubins transitions toward one goal.
+fn dubins_features(mlp: &Mlp<'_>, n: usize, rng: &mut Rng) -> Vec<FeatureVec> {
+    let car = DubinsCar::default();
+    let to = states(1, rng)[0];
+    states(n, rng)
+        .iter()
+        .map(|x| {
+            let mut f = [0.0f32; MAX_FEATURES];
+            car.features(mlp.features(), x, &to, &mut f);
+            f
+        })
+        .collect()
+}
+
+/// Multiply-adds of one evaluation: `Σ inputs · outputs` over the layers.
+fn macs(mlp: &Mlp<'_>) -> usize {
+    mlp.layers()
+        .iter()
+        .map(|l| usize::from(l.inputs) * usize::from(l.outputs))
+        .sum()
+}
+
+/// Per kernel and batch size: ns per candidate, multiply-adds per ns, and
+/// the speed-up over the SSE2 kernel at the same batch size.
+fn bench_kernels(peaks: &[(Kernel, f64)]) {
+    let mut rng = Rng::seed(7);
+    let bytes = dubins_bytes(&mut rng);
+    let mlp = Mlp::parse(&bytes, "dubins").expect("parse");
+    let work = macs(&mlp) as f64;
+    println!(
+        "embedded Dubins network: {} multiply-adds per candidate; Mlp::new chose `{}`",
+        work,
+        mlp.kernel()
+    );
+    let feats = dubins_features(&mlp, 32, &mut rng);
+    let batches = [1usize, 4, 8, 32];
+    let mut sse2 = [f64::NAN; 4];
+    let kernels: Vec<Kernel> = [Kernel::Sse2]
+        .into_iter()
+        .chain(Kernel::ALL.into_iter().filter(|&k| k != Kernel::Sse2))
+        .collect();
+    println!(
+        "{:<12} {:>28} {:>28} {:>28} {:>28}   peak MAC/ns",
+        "kernel", "batch 1", "batch 4", "batch 8", "batch 32"
+    );
+    for k in kernels {
+        let m = match mlp.with_kernel(k) {
+            Ok(m) => m,
+            Err(e) => {
+                println!("{:<12} ({e})", k.name());
+                continue;
+            }
+        };
+        let mut row = format!("{:<12}", k.name());
+        for (b, &n) in batches.iter().enumerate() {
+            let mut out = vec![0.0f32; n];
+            let xs = &feats[..n];
+            let ns = time(|| m.predict_batch(black_box(xs), black_box(&mut out))) / n as f64;
+            if k == Kernel::Sse2 {
+                sse2[b] = ns;
+            }
+            let cell = format!("{ns:6.1} ns {:5.1} MAC/ns {:5.1}×", work / ns, sse2[b] / ns);
+            row.push_str(&format!(" {cell:>28}"));
         }
-        let mut sink = [0i32; 4];
-        let scalar = time(|| {
-            for r in black_box(&rows).chunks(w) {
-                let d = dot4_scalar(r, black_box(x));
-                sink[0] = sink[0].wrapping_add(d[0] ^ d[3]);
-            }
-        });
-        let sse = time(|| {
-            for r in black_box(&rows).chunks(w) {
-                let d = dot4(r, black_box(x));
-                sink[0] = sink[0].wrapping_add(d[0] ^ d[3]);
-            }
-        });
-        black_box(sink);
-        println!(
-            "{:<28} scalar dot4 {:7.1} ns   SSE2 madd {:7.1} ns   ({:.2}×, bit-exact)",
-            format!("layer {w} × {w}, 4 samples"),
-            scalar,
-            sse,
-            scalar / sse
+        let peak = peaks
+            .iter()
+            .find(|(p, _)| *p == k)
+            .map_or(String::from("-"), |(_, v)| format!("{v:.0}"));
+        println!("{row}   {peak:>6}");
+    }
+    // Bit-identity in this process too: every kernel, every candidate.
+    let want: Vec<i32> = feats.iter().map(|x| mlp.accumulator(x)).collect();
+    for k in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+        if let Ok(m) = mlp.with_kernel(k) {
+            let mut got = vec![0; feats.len()];
+            m.accumulators(&feats, &mut got);
+            assert_eq!(got, want, "{k} differs from the scalar reference");
+        }
+    }
+    println!("(all kernels gave the scalar reference's accumulators on these inputs)");
+}
+
+/// Measured clock and instruction throughputs (x86-64 only).
+#[cfg(target_arch = "x86_64")]
+mod peak {
+    use super::now_ns;
+    use l4kde_core::nn::Kernel;
+    use std::arch::asm;
+
+    /// Best of 5: cycles per ns from a chain of dependent `add`s (one
+    /// cycle each), 8 per iteration.
+    pub fn ghz() -> f64 {
+        let iters: u64 = 20_000_000;
+        (0..5)
+            .map(|_| {
+                let t = now_ns();
+                // SAFETY: register-only arithmetic and a counted loop.
+                unsafe {
+                    asm!(
+                        "2:",
+                        "add {x}, 1", "add {x}, 1", "add {x}, 1", "add {x}, 1",
+                        "add {x}, 1", "add {x}, 1", "add {x}, 1", "add {x}, 1",
+                        "dec {n}",
+                        "jnz 2b",
+                        x = inout(reg) 0u64 => _,
+                        n = inout(reg) iters => _,
+                        options(nomem, nostack),
+                    );
+                }
+                (8 * iters) as f64 / (now_ns() - t) as f64
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Runs `f(iters)` and returns iterations per ns (best of 5).
+    fn rate(f: impl Fn(u64)) -> f64 {
+        let iters: u64 = 5_000_000;
+        (0..5)
+            .map(|_| {
+                let t = now_ns();
+                f(iters);
+                iters as f64 / (now_ns() - t) as f64
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Eight independent `vpmaddwd zmm` + `vpaddd zmm` pairs per iteration.
+    #[target_feature(enable = "avx512f,avx512bw")]
+    unsafe fn madd_zmm(n: u64) {
+        asm!(
+            "2:",
+            "vpmaddwd zmm0, zmm16, zmm17", "vpaddd zmm8, zmm8, zmm0",
+            "vpmaddwd zmm1, zmm16, zmm17", "vpaddd zmm9, zmm9, zmm1",
+            "vpmaddwd zmm2, zmm16, zmm17", "vpaddd zmm10, zmm10, zmm2",
+            "vpmaddwd zmm3, zmm16, zmm17", "vpaddd zmm11, zmm11, zmm3",
+            "vpmaddwd zmm4, zmm16, zmm17", "vpaddd zmm12, zmm12, zmm4",
+            "vpmaddwd zmm5, zmm16, zmm17", "vpaddd zmm13, zmm13, zmm5",
+            "vpmaddwd zmm6, zmm16, zmm17", "vpaddd zmm14, zmm14, zmm6",
+            "vpmaddwd zmm7, zmm16, zmm17", "vpaddd zmm15, zmm15, zmm7",
+            "dec {n}",
+            "jnz 2b",
+            n = inout(reg) n => _,
+            out("zmm0") _, out("zmm1") _, out("zmm2") _, out("zmm3") _,
+            out("zmm4") _, out("zmm5") _, out("zmm6") _, out("zmm7") _,
+            out("zmm8") _, out("zmm9") _, out("zmm10") _, out("zmm11") _,
+            out("zmm12") _, out("zmm13") _, out("zmm14") _, out("zmm15") _,
+            out("zmm16") _, out("zmm17") _,
+            options(nomem, nostack),
         );
+    }
+
+    /// Six independent `vpmaddwd ymm` + `vpaddd ymm` pairs per iteration.
+    #[target_feature(enable = "avx2")]
+    unsafe fn madd_ymm(n: u64) {
+        asm!(
+            "2:",
+            "vpmaddwd ymm0, ymm12, ymm13", "vpaddd ymm6, ymm6, ymm0",
+            "vpmaddwd ymm1, ymm12, ymm13", "vpaddd ymm7, ymm7, ymm1",
+            "vpmaddwd ymm2, ymm12, ymm13", "vpaddd ymm8, ymm8, ymm2",
+            "vpmaddwd ymm3, ymm12, ymm13", "vpaddd ymm9, ymm9, ymm3",
+            "vpmaddwd ymm4, ymm12, ymm13", "vpaddd ymm10, ymm10, ymm4",
+            "vpmaddwd ymm5, ymm12, ymm13", "vpaddd ymm11, ymm11, ymm5",
+            "dec {n}",
+            "jnz 2b",
+            n = inout(reg) n => _,
+            out("ymm0") _, out("ymm1") _, out("ymm2") _, out("ymm3") _,
+            out("ymm4") _, out("ymm5") _, out("ymm6") _, out("ymm7") _,
+            out("ymm8") _, out("ymm9") _, out("ymm10") _, out("ymm11") _,
+            out("ymm12") _, out("ymm13") _,
+            options(nomem, nostack),
+        );
+    }
+
+    /// Twelve independent `vpdpbusd zmm` per iteration.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vnni")]
+    unsafe fn dpbusd_zmm(n: u64) {
+        asm!(
+            "2:",
+            "vpdpbusd zmm0, zmm16, zmm17", "vpdpbusd zmm1, zmm16, zmm17",
+            "vpdpbusd zmm2, zmm16, zmm17", "vpdpbusd zmm3, zmm16, zmm17",
+            "vpdpbusd zmm4, zmm16, zmm17", "vpdpbusd zmm5, zmm16, zmm17",
+            "vpdpbusd zmm6, zmm16, zmm17", "vpdpbusd zmm7, zmm16, zmm17",
+            "vpdpbusd zmm8, zmm16, zmm17", "vpdpbusd zmm9, zmm16, zmm17",
+            "vpdpbusd zmm10, zmm16, zmm17", "vpdpbusd zmm11, zmm16, zmm17",
+            "dec {n}",
+            "jnz 2b",
+            n = inout(reg) n => _,
+            out("zmm0") _, out("zmm1") _, out("zmm2") _, out("zmm3") _,
+            out("zmm4") _, out("zmm5") _, out("zmm6") _, out("zmm7") _,
+            out("zmm8") _, out("zmm9") _, out("zmm10") _, out("zmm11") _,
+            out("zmm16") _, out("zmm17") _,
+            options(nomem, nostack),
+        );
+    }
+
+    /// Twelve independent VEX `vpdpbusd ymm` per iteration.
+    #[target_feature(enable = "avx2,avxvnni")]
+    unsafe fn dpbusd_ymm(n: u64) {
+        asm!(
+            "2:",
+            "{{vex}} vpdpbusd ymm0, ymm12, ymm13", "{{vex}} vpdpbusd ymm1, ymm12, ymm13",
+            "{{vex}} vpdpbusd ymm2, ymm12, ymm13", "{{vex}} vpdpbusd ymm3, ymm12, ymm13",
+            "{{vex}} vpdpbusd ymm4, ymm12, ymm13", "{{vex}} vpdpbusd ymm5, ymm12, ymm13",
+            "{{vex}} vpdpbusd ymm6, ymm12, ymm13", "{{vex}} vpdpbusd ymm7, ymm12, ymm13",
+            "{{vex}} vpdpbusd ymm8, ymm12, ymm13", "{{vex}} vpdpbusd ymm9, ymm12, ymm13",
+            "{{vex}} vpdpbusd ymm10, ymm12, ymm13", "{{vex}} vpdpbusd ymm11, ymm12, ymm13",
+            "dec {n}",
+            "jnz 2b",
+            n = inout(reg) n => _,
+            out("ymm0") _, out("ymm1") _, out("ymm2") _, out("ymm3") _,
+            out("ymm4") _, out("ymm5") _, out("ymm6") _, out("ymm7") _,
+            out("ymm8") _, out("ymm9") _, out("ymm10") _, out("ymm11") _,
+            out("ymm12") _, out("ymm13") _,
+            options(nomem, nostack),
+        );
+    }
+
+    /// Prints the measured peaks and returns peak multiply-adds per ns per
+    /// kernel.
+    pub fn report() -> Vec<(Kernel, f64)> {
+        let ghz = ghz();
+        println!("clock: {ghz:.2} cycles/ns (dependent `add` chain)");
+        let mut peaks = Vec::new();
+        let mut line = |k: Kernel, what: &str, per_iter: f64, macs: f64, f: &dyn Fn(u64)| {
+            let ipc = rate(f) * per_iter / ghz;
+            let peak = macs * ipc * ghz;
+            println!(
+                "  {what:<34} {ipc:4.2}/cycle × {macs:>2} MACs × {ghz:.2} GHz = {peak:5.1} MAC/ns"
+            );
+            peaks.push((k, peak));
+        };
+        if Kernel::Avx512.is_supported() {
+            // SAFETY: AVX-512F/BW checked on this line's condition.
+            line(
+                Kernel::Avx512,
+                "vpmaddwd+vpaddd zmm (pair)",
+                8.0,
+                32.0,
+                &|n| unsafe { madd_zmm(n) },
+            );
+        }
+        if Kernel::Avx2.is_supported() {
+            // SAFETY: AVX2 checked on this line's condition.
+            line(
+                Kernel::Avx2,
+                "vpmaddwd+vpaddd ymm (pair)",
+                6.0,
+                16.0,
+                &|n| unsafe { madd_ymm(n) },
+            );
+        }
+        if Kernel::Avx512Vnni.is_supported() {
+            // SAFETY: AVX-512 VNNI checked on this line's condition.
+            line(
+                Kernel::Avx512Vnni,
+                "vpdpbusd zmm",
+                12.0,
+                64.0,
+                &|n| unsafe { dpbusd_zmm(n) },
+            );
+        }
+        if Kernel::AvxVnni.is_supported() {
+            // SAFETY: AVX-VNNI checked on this line's condition.
+            line(
+                Kernel::AvxVnni,
+                "vpdpbusd ymm (VEX)",
+                12.0,
+                32.0,
+                &|n| unsafe { dpbusd_ymm(n) },
+            );
+        }
+        peaks
     }
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--count") {
-        let w = args.get(i + 1).and_then(|w| w.parse().ok()).unwrap_or(32);
-        count(w);
+        let kernel = args.get(i + 1).map_or("sse2", String::as_str);
+        let batch = args.get(i + 2).and_then(|b| b.parse().ok()).unwrap_or(32);
+        let calls = args.get(i + 3).and_then(|c| c.parse().ok()).unwrap_or(1000);
+        count(kernel, batch, calls);
         return;
     }
+    let supported: Vec<&str> = Kernel::ALL
+        .iter()
+        .filter(|k| k.is_supported())
+        .map(|k| k.name())
+        .collect();
+    println!("kernels this CPU runs: {}", supported.join(", "));
+    #[cfg(target_arch = "x86_64")]
+    let peaks = peak::report();
+    #[cfg(not(target_arch = "x86_64"))]
+    let peaks = Vec::new();
+    bench_kernels(&peaks);
+    println!();
     let mut rng = Rng::seed(42);
-    println!("int8 MLP, canonical Dubins features (5 inputs), batches of {BATCH}");
+    println!("int8 MLP, canonical Dubins features (5 inputs), batches of {BATCH}, default kernel");
     for w in [16, 32, 64] {
         let bytes = network(&[w; 5], &mut rng);
         bench_network(&format!("5 × {w} hidden"), &bytes, &mut rng);
@@ -258,6 +555,4 @@ fn main() {
         "canonical features only",
         fe / BATCH as f64
     );
-    #[cfg(target_arch = "x86_64")]
-    bench_sse2(&mut rng);
 }

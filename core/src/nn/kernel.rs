@@ -165,11 +165,36 @@ pub fn requant_act(dot: i32, ch: &Channel, bounds: Bounds) -> i16 {
 /// Quantises one feature: `clamp(round((x − offset) · factor) + zp, −128, 127)`,
 /// where `factor = input_scale / s_x` folds the normalisation and the
 /// quantisation step. NaN maps to the zero point.
+///
+/// The rounding is [`round_clamped`]: bit for bit
+/// `libm::roundf(y).clamp(-256.0, 256.0) as i32`, without the call.
 #[inline]
 pub fn quantize_input(x: f32, offset: f32, factor: f32, zero_point: i32) -> i8 {
-    let r = libm::roundf((x - offset) * factor).clamp(-256.0, 256.0);
-    // `as` saturates and maps NaN to 0; the clamp above keeps the sum in range.
-    (r as i32 + zero_point).clamp(-128, 127) as i8
+    let r = round_clamped((x - offset) * factor);
+    (r + zero_point).clamp(-128, 127) as i8
+}
+
+/// `y` rounded to the nearest integer, halves away from zero, clamped to
+/// `[−256, 256]`; NaN gives 0. Equal to
+/// `libm::roundf(y).clamp(-256.0, 256.0) as i32` for every `f32` (the
+/// first form of [`quantize_input`]; a test compares them over all 2^32
+/// bit patterns), but a few instructions instead of a call.
+///
+/// Why it is exact: after clamping to `[−257, 257]` (which does not change
+/// the clamped result, and keeps NaN), `t = c as i32` truncates toward
+/// zero, and `c − t` is the fractional part *exactly* – it is a multiple
+/// of `c`'s unit in the last place and below 1 in magnitude, so it fits
+/// in an `f32`. Rounding half away from zero then adds 1 when the fraction
+/// is `≥ 0.5` and subtracts 1 when it is `≤ −0.5`. NaN: `as` gives 0 and
+/// both comparisons are false. Only IEEE-exact operations are used, so
+/// every target (soft-float Cortex-M3 included) gives the same result.
+#[inline]
+pub fn round_clamped(y: f32) -> i32 {
+    let c = y.clamp(-257.0, 257.0);
+    let t = c as i32;
+    let frac = c - t as f32;
+    let r = t + i32::from(frac >= 0.5) - i32::from(frac <= -0.5);
+    r.clamp(-256, 256)
 }
 
 /// `Σ w_i · x_i` over an int8 weight row (stored as bytes) and the
@@ -462,6 +487,48 @@ mod tests {
                     assert_eq!(want[k], dot(&row[..n], &xk[..n]), "n={n}");
                 }
             }
+        }
+    }
+
+    /// The first form of the input rounding, which `round_clamped` replaces.
+    fn round_clamped_libm(y: f32) -> i32 {
+        libm::roundf(y).clamp(-256.0, 256.0) as i32
+    }
+
+    #[test]
+    fn fast_rounding_equals_libm_roundf() {
+        // Every half-integer and its neighbours in the clamped range, the
+        // specials, and a stride through all bit patterns (the exhaustive
+        // check is `every_f32_rounds_like_libm_roundf`).
+        let mut ys = [0.0f32; 3 * 1201];
+        for (k, y) in (-600..=600).zip(ys.chunks_exact_mut(3)) {
+            let h = k as f32 * 0.5;
+            y[0] = h;
+            y[1] = f32::from_bits(h.to_bits() + 1);
+            y[2] = f32::from_bits(h.to_bits().wrapping_sub(1));
+        }
+        let specials = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            f32::MIN_POSITIVE,
+        ];
+        for &y in ys.iter().chain(&specials) {
+            assert_eq!(round_clamped(y), round_clamped_libm(y), "{y:e}");
+        }
+        for bits in (0..u32::MAX).step_by(4093) {
+            let y = f32::from_bits(bits);
+            assert_eq!(round_clamped(y), round_clamped_libm(y), "{bits:#x}");
+        }
+    }
+
+    #[test]
+    #[ignore = "all 2^32 f32 values: run with --release -- --ignored"]
+    fn every_f32_rounds_like_libm_roundf() {
+        for bits in 0..=u32::MAX {
+            let y = f32::from_bits(bits);
+            assert_eq!(round_clamped(y), round_clamped_libm(y), "{bits:#x}");
         }
     }
 

@@ -322,7 +322,10 @@ unsafe fn group<I: Isa, const T: usize, const NB: usize>(
     }
     let mut wp = w;
     for kw in 0..in_words {
-        let x: [I::V; T] = core::array::from_fn(|t| I::splat(src[t].add(kw)));
+        let mut x = [I::zero(); T];
+        for (xt, s) in x.iter_mut().zip(&src) {
+            *xt = I::splat(s.add(kw));
+        }
         for bb in 0..NB {
             let wv = I::load(wp.add(bb * l));
             for (a, &xt) in acc.iter_mut().zip(&x) {
@@ -336,8 +339,12 @@ unsafe fn group<I: Isa, const T: usize, const NB: usize>(
     // Blocks per word of a 64-bit lane: 1 for pairs, 2 for quads.
     let per_half = if I::QUAD { 2 } else { 1 };
     let adds = I::load(add);
-    let consts: [[I::V; CONSTS]; NB] =
-        core::array::from_fn(|bb| core::array::from_fn(|v| I::load(c.add((bb * CONSTS + v) * l))));
+    let mut consts = [[I::zero(); CONSTS]; NB];
+    for (bb, cs) in consts.iter_mut().enumerate() {
+        for (v, cv) in cs.iter_mut().enumerate() {
+            *cv = I::load(c.add((bb * CONSTS + v) * l));
+        }
+    }
     for (a, &d) in acc.iter().zip(&dst) {
         let (mut lo, mut hi) = (I::zero(), I::zero());
         for (bb, cs) in consts.iter().enumerate() {
@@ -382,14 +389,20 @@ unsafe fn forward<I: Isa, const T: usize>(
     let g = if I::QUAD { 4 } else { 2 };
     let (mut a, mut b) = (cur, nxt);
     for lp in p.hidden.iter().take(p.n_hidden) {
-        let src: [*const u32; T] = core::array::from_fn(|t| a[t].as_ptr());
+        let mut src = [core::ptr::null::<u32>(); T];
+        for (s, at) in src.iter_mut().zip(a.iter()) {
+            *s = at.as_ptr();
+        }
         let (mut w, mut c, mut add) =
             (base.add(lp.weights), base.add(lp.consts), base.add(lp.adds));
         let mut out = 0;
         let mut b0 = 0;
         while b0 < lp.blocks {
             let (run, half) = p.shape.run((lp.blocks - b0).min(g));
-            let dst: [*mut u32; T] = core::array::from_fn(|t| b[t].as_mut_ptr().add(out));
+            let mut dst = [core::ptr::null_mut::<u32>(); T];
+            for (d, bt) in dst.iter_mut().zip(b.iter_mut()) {
+                *d = bt.as_mut_ptr().add(out);
+            }
             match run {
                 1 => group::<I, T, 1>(w, c, add, lp.in_words, src, dst, half),
                 2 => group::<I, T, 2>(w, c, add, lp.in_words, src, dst, half),
@@ -406,17 +419,15 @@ unsafe fn forward<I: Isa, const T: usize>(
     }
     let wl = base.add(p.last.weights);
     let vectors = p.last.in_words.div_ceil(l);
-    core::array::from_fn(|t| {
+    let mut out = [0i32; T];
+    for (o, at) in out.iter_mut().zip(a.iter()) {
         let mut acc = I::zero();
         for v in 0..vectors {
-            acc = I::dot(
-                acc,
-                I::load(a[t].as_ptr().add(v * l)),
-                I::load(wl.add(v * l)),
-            );
+            acc = I::dot(acc, I::load(at.as_ptr().add(v * l)), I::load(wl.add(v * l)));
         }
-        I::hsum(acc).wrapping_add(p.last.k)
-    })
+        *o = I::hsum(acc).wrapping_add(p.last.k);
+    }
+    out
 }
 
 /// Samples per tile of the batched forward pass.
