@@ -16,7 +16,6 @@ use l4kde_core::rng::Rng;
 
 /// The byte arrays of one random network (the record borrows them).
 struct Net {
-    dim: usize,
     input_offset: Vec<u8>,
     input_scale: Vec<u8>,
     input_quant: Quant,
@@ -140,7 +139,6 @@ fn random_net(rng: &mut Rng) -> Net {
         prev = outputs;
     }
     Net {
-        dim,
         input_offset: f32s((0..dim).map(|_| rng.range(-2.0, 2.0))),
         input_scale: f32s((0..dim).map(|_| rng.range(0.1, 2.0))),
         input_quant: Quant {

@@ -381,7 +381,6 @@ impl<'a> Mlp<'a> {
     #[cfg(target_arch = "x86_64")]
     fn input(&self) -> x86::Input<'_> {
         x86::Input {
-            dim: self.dim,
             offset: &self.offset,
             factor: &self.factor,
             zp: self.input_zp,

@@ -30,7 +30,8 @@
 //! inputs in that word. So a layer is `in_words` broadcasts and
 //! `in_words × blocks` multiply-adds per sample, with no horizontal sums,
 //! and one sample already fills every lane: small batches run at full
-//! width. Four samples share each weight load (`TILE`).
+//! width. Up to 8 (512-bit) or 4 (256-bit) samples share each weight
+//! load.
 //!
 //! Activations are stored **unsigned**: `u = x − lo_in ∈ [0, 255]` where
 //! `x` is the reference's `code − zero point` and `lo_in` its smallest

@@ -19,6 +19,7 @@ use super::cpu;
 use super::plan::{Prepared, ACT_WORDS, CONSTS, K, ME, MO, RE, RO, SE, SO, W};
 use super::Kernel;
 use crate::nn::features::MAX_FEATURES;
+#[cfg(doc)]
 use crate::nn::kernel::quantize_input;
 use crate::nn::mlp::FeatureVec;
 use core::arch::x86_64::*;
@@ -69,6 +70,11 @@ trait Isa {
     unsafe fn store_half(p: *mut u32, v: Self::V);
     /// The wrapping sum of the `i32` lanes.
     unsafe fn hsum(v: Self::V) -> i32;
+    /// Quantises all [`MAX_FEATURES`] features of `x` into `u = code + 128`
+    /// fields packed in order at `dst` (8 words of pairs or 4 of quads),
+    /// bit for bit [`quantize_input`] (`round_clamped`'s argument, lane by
+    /// lane).
+    unsafe fn quantize(inp: &Input<'_>, x: &FeatureVec, dst: *mut u32);
 }
 
 /// 512-bit vectors (AVX-512F/BW, and VNNI for [`VNNI`]).
@@ -162,6 +168,45 @@ impl<const F: u8> Isa for Zmm<F> {
     #[inline(always)]
     unsafe fn hsum(v: __m512i) -> i32 {
         _mm512_reduce_add_epi32(v)
+    }
+    #[inline(always)]
+    unsafe fn quantize(inp: &Input<'_>, x: &FeatureVec, dst: *mut u32) {
+        let y = _mm512_mul_ps(
+            _mm512_sub_ps(
+                _mm512_loadu_ps(x.as_ptr()),
+                _mm512_loadu_ps(inp.offset.as_ptr()),
+            ),
+            _mm512_loadu_ps(inp.factor.as_ptr()),
+        );
+        // `round_clamped`, lane by lane: NaN → 0, clamp to ±257, truncate,
+        // then ±1 where the exact fraction reaches ±0.5.
+        let ordered = _mm512_cmp_ps_mask::<_CMP_ORD_Q>(y, y);
+        let c = _mm512_min_ps(
+            _mm512_max_ps(y, _mm512_set1_ps(-257.0)),
+            _mm512_set1_ps(257.0),
+        );
+        let c = _mm512_maskz_mov_ps(ordered, c);
+        let t = _mm512_cvttps_epi32(c);
+        let frac = _mm512_sub_ps(c, _mm512_cvtepi32_ps(t));
+        let up = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(frac, _mm512_set1_ps(0.5));
+        let down = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(frac, _mm512_set1_ps(-0.5));
+        let one = _mm512_set1_epi32(1);
+        let r = _mm512_mask_sub_epi32(_mm512_mask_add_epi32(t, up, t, one), down, t, one);
+        let r = _mm512_min_epi32(
+            _mm512_max_epi32(r, _mm512_set1_epi32(-256)),
+            _mm512_set1_epi32(256),
+        );
+        let q = _mm512_add_epi32(r, _mm512_set1_epi32(inp.zp));
+        let q = _mm512_min_epi32(
+            _mm512_max_epi32(q, _mm512_set1_epi32(-128)),
+            _mm512_set1_epi32(127),
+        );
+        let u = _mm512_add_epi32(q, _mm512_set1_epi32(128));
+        if Self::QUAD {
+            _mm_storeu_si128(dst.cast(), _mm512_cvtepi32_epi8(u));
+        } else {
+            _mm256_storeu_si256(dst.cast(), _mm512_cvtepi32_epi16(u));
+        }
     }
 }
 
@@ -259,13 +304,60 @@ impl<const F: u8> Isa for Ymm<F> {
         let s = _mm_add_epi32(s, _mm_shuffle_epi32::<0b10_11_00_01>(s));
         _mm_cvtsi128_si32(s)
     }
+    #[inline(always)]
+    unsafe fn quantize(inp: &Input<'_>, x: &FeatureVec, dst: *mut u32) {
+        let (lo, hi) = (quantize8(inp, x, 0), quantize8(inp, x, 8));
+        // Values are in [0, 255]: the unsigned saturating packs are exact;
+        // the 64-bit permutes undo their per-128-bit-lane interleaving.
+        let w = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi32(lo, hi));
+        if Self::QUAD {
+            let b = _mm256_permute4x64_epi64::<0b10_00_10_00>(_mm256_packus_epi16(w, w));
+            _mm_storeu_si128(dst.cast(), _mm256_castsi256_si128(b));
+        } else {
+            _mm256_storeu_si256(dst.cast(), w);
+        }
+    }
+}
+
+/// Features `k..k + 8` of `x` quantised to `u = code + 128` in `i32`
+/// lanes (AVX), as `Zmm::quantize` does for 16, with compare masks as
+/// lanes of −1.
+#[inline(always)]
+unsafe fn quantize8(inp: &Input<'_>, x: &FeatureVec, k: usize) -> __m256i {
+    let y = _mm256_mul_ps(
+        _mm256_sub_ps(
+            _mm256_loadu_ps(x.as_ptr().add(k)),
+            _mm256_loadu_ps(inp.offset.as_ptr().add(k)),
+        ),
+        _mm256_loadu_ps(inp.factor.as_ptr().add(k)),
+    );
+    // As in `Zmm::quantize`, with compare masks as lanes of −1.
+    let ordered = _mm256_cmp_ps::<_CMP_ORD_Q>(y, y);
+    let c = _mm256_min_ps(
+        _mm256_max_ps(y, _mm256_set1_ps(-257.0)),
+        _mm256_set1_ps(257.0),
+    );
+    let c = _mm256_and_ps(ordered, c);
+    let t = _mm256_cvttps_epi32(c);
+    let frac = _mm256_sub_ps(c, _mm256_cvtepi32_ps(t));
+    let up = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GE_OQ>(frac, _mm256_set1_ps(0.5)));
+    let down = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(frac, _mm256_set1_ps(-0.5)));
+    let r = _mm256_add_epi32(_mm256_sub_epi32(t, up), down);
+    let r = _mm256_min_epi32(
+        _mm256_max_epi32(r, _mm256_set1_epi32(-256)),
+        _mm256_set1_epi32(256),
+    );
+    let q = _mm256_add_epi32(r, _mm256_set1_epi32(inp.zp));
+    let q = _mm256_min_epi32(
+        _mm256_max_epi32(q, _mm256_set1_epi32(-128)),
+        _mm256_set1_epi32(127),
+    );
+    _mm256_add_epi32(q, _mm256_set1_epi32(128))
 }
 
 /// The input quantisation of a network: what [`run`] needs beside the
 /// layout.
 pub(crate) struct Input<'q> {
-    /// Features read.
-    pub dim: usize,
     /// Per feature, the offset subtracted first.
     pub offset: &'q [f32; MAX_FEATURES],
     /// Per feature, `input_scale / s_x`.
@@ -275,27 +367,6 @@ pub(crate) struct Input<'q> {
 }
 
 type Act = [u32; ACT_WORDS];
-
-/// Quantises one feature vector into `u = code + 128` fields, packed in
-/// order (two or four per word).
-#[inline(always)]
-fn quantize(inp: &Input<'_>, x: &FeatureVec, quad: bool, dst: &mut Act) {
-    let (per, bits) = if quad { (4, 8) } else { (2, 16) };
-    let words = inp.dim.div_ceil(per).min(ACT_WORDS);
-    dst[..words].fill(0);
-    for (i, ((&v, &off), &k)) in x
-        .iter()
-        .zip(inp.offset)
-        .zip(inp.factor)
-        .take(inp.dim)
-        .enumerate()
-    {
-        let u = (i32::from(quantize_input(v, off, k, inp.zp)) + 128) as u32;
-        if let Some(w) = dst.get_mut(i / per) {
-            *w |= u << ((i % per) * bits);
-        }
-    }
-}
 
 /// One group of `NB` output blocks of one hidden layer for `T` samples:
 /// the multiply-adds over the `in_words` input words, then the vector
@@ -430,37 +501,47 @@ unsafe fn forward<I: Isa, const T: usize>(
     out
 }
 
-/// Samples per tile of the batched forward pass.
-const TILE: usize = 4;
-
-/// The accumulators of every sample of `xs`, through `emit(index, acc)`.
+/// Runs the samples of `xs` from index `first` on in tiles of `T`,
+/// through `emit`; returns the index of the first sample left over (fewer
+/// than `T`).
 #[inline(always)]
-unsafe fn run<I: Isa>(
+unsafe fn tiles<I: Isa, const T: usize>(
+    p: &Prepared,
+    inp: &Input<'_>,
+    xs: &[FeatureVec],
+    first: usize,
+    emit: &mut impl FnMut(usize, i32),
+) -> usize {
+    let mut cur = [[0u32; ACT_WORDS]; T];
+    let mut nxt = [[0u32; ACT_WORDS]; T];
+    let mut i = first;
+    for tile in xs.get(first..).unwrap_or(&[]).chunks_exact(T) {
+        for (x, c) in tile.iter().zip(cur.iter_mut()) {
+            I::quantize(inp, x, c.as_mut_ptr());
+        }
+        for acc in forward::<I, T>(p, &mut cur, &mut nxt) {
+            emit(i, acc);
+            i += 1;
+        }
+    }
+    i
+}
+
+/// The accumulators of every sample of `xs`, through `emit(index, acc)`:
+/// tiles of `BIG` samples (each weight vector loaded once for all of
+/// them), then of 4, then single samples.
+#[inline(always)]
+unsafe fn run<I: Isa, const BIG: usize>(
     p: &Prepared,
     inp: &Input<'_>,
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    let mut cur = [[0u32; ACT_WORDS]; TILE];
-    let mut nxt = [[0u32; ACT_WORDS]; TILE];
-    let mut tiles = xs.chunks_exact(TILE);
-    let mut i = 0;
-    for tile in &mut tiles {
-        for (x, c) in tile.iter().zip(cur.iter_mut()) {
-            quantize(inp, x, I::QUAD, c);
-        }
-        for acc in forward::<I, TILE>(p, &mut cur, &mut nxt) {
-            emit(i, acc);
-            i += 1;
-        }
+    let mut i = tiles::<I, BIG>(p, inp, xs, 0, emit);
+    if BIG > 4 {
+        i = tiles::<I, 4>(p, inp, xs, i, emit);
     }
-    let (mut one, mut other) = ([[0u32; ACT_WORDS]; 1], [[0u32; ACT_WORDS]; 1]);
-    for x in tiles.remainder() {
-        quantize(inp, x, I::QUAD, &mut one[0]);
-        let [acc] = forward::<I, 1>(p, &mut one, &mut other);
-        emit(i, acc);
-        i += 1;
-    }
+    tiles::<I, 1>(p, inp, xs, i, emit);
 }
 
 /// # Safety
@@ -472,7 +553,7 @@ unsafe fn run_avx512<const F: u8>(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Zmm<F>>(p, inp, xs, emit)
+    run::<Zmm<F>, 8>(p, inp, xs, emit)
 }
 
 /// # Safety
@@ -484,7 +565,7 @@ unsafe fn run_avx512vnni(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Zmm<VNNI>>(p, inp, xs, emit)
+    run::<Zmm<VNNI>, 8>(p, inp, xs, emit)
 }
 
 /// # Safety
@@ -496,7 +577,7 @@ unsafe fn run_avx2<const F: u8>(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Ymm<F>>(p, inp, xs, emit)
+    run::<Ymm<F>, 4>(p, inp, xs, emit)
 }
 
 /// # Safety
@@ -508,7 +589,7 @@ unsafe fn run_avxvnni(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Ymm<VNNI>>(p, inp, xs, emit)
+    run::<Ymm<VNNI>, 4>(p, inp, xs, emit)
 }
 
 /// Runs the prepared SIMD kernel `p.kernel` on `xs`, calling
