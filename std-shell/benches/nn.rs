@@ -29,8 +29,8 @@
 //!
 //! ```text
 //! cargo bench -p l4kde --bench nn --no-run
-//! valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/deps/nn-<hash> --count sse2 32
-//! callgrind_annotate --inclusive=yes /tmp/cg.out | grep -E "predict_batch"
+//! valgrind --tool=callgrind --callgrind-out-file=cg.out target/release/deps/nn-<hash> --count sse2 32
+//! callgrind_annotate --inclusive=yes cg.out | grep -E "predict_batch"
 //! ```
 //!
 //! (`--count KERNEL BATCH`: 1 000 calls of `predict_batch` on the embedded
