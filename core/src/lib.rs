@@ -48,6 +48,7 @@
 pub mod demo;
 pub mod digest;
 pub mod index;
+pub mod lanes;
 pub mod math;
 pub mod nn;
 pub mod plan;

@@ -50,10 +50,25 @@ pub fn cos(x: f32) -> f32 {
     libm::cosf(x)
 }
 
-/// Square root through `libm`.
-#[inline]
+/// The correctly rounded square root (IEEE 754 requires it, so every
+/// target gives the same bits): `libm::sqrtf`, except on x86-64, where
+/// `libm` issues `sqrtss` from inline assembly that the compiler cannot
+/// see through; there the same instruction comes from the `_mm_sqrt_ss`
+/// intrinsic, which loops over it can vectorise (`sqrtps`, also
+/// correctly rounded).
+#[inline(always)]
 pub fn sqrt(x: f32) -> f32 {
-    libm::sqrtf(x)
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_cvtss_f32, _mm_set_ss, _mm_sqrt_ss};
+        // SAFETY: SSE is part of the x86-64 baseline; the intrinsics only
+        // move a value through a register.
+        unsafe { _mm_cvtss_f32(_mm_sqrt_ss(_mm_set_ss(x))) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        libm::sqrtf(x)
+    }
 }
 
 /// Squared length of a 2-vector.
@@ -85,7 +100,7 @@ pub const ATAN2_APPROX_ERROR: f32 = 5e-5;
 
 /// A fast four-quadrant arctangent of `y / x` in `[-π, π]`, within
 /// [`ATAN2_APPROX_ERROR`] of the true angle (on the circle: at `y = -0`,
-/// `x < 0` it answers `-π` like `atan2`; both are the same direction).
+/// `x < 0` it answers `π` where `atan2` answers `-π`, the same direction).
 /// `atan2(0, 0)` is 0, NaN input gives NaN.
 ///
 /// Octant reduction (`|y| ≤ |x|` after a swap), one division and an odd
@@ -98,31 +113,30 @@ pub const ATAN2_APPROX_ERROR: f32 = 5e-5;
 /// [`ATAN2_APPROX_ERROR`] from the angles it gives, so they stay bounds.
 #[inline(always)]
 pub fn atan2_approx(y: f32, x: f32) -> f32 {
+    atan2_lanes(y, x)
+}
+
+/// [`atan2_approx`] on [`Lanes`](crate::lanes::Lanes): the same bits per
+/// lane for one `f32` or four. Every branch is a select.
+#[inline(always)]
+pub fn atan2_lanes<V: crate::lanes::Lanes>(y: V, x: V) -> V {
     use core::f32::consts::FRAC_PI_2;
+    let c = V::splat;
     let (ax, ay) = (x.abs(), y.abs());
-    let (mn, mx) = if ay > ax { (ax, ay) } else { (ay, ax) };
-    if mx.is_nan() {
-        return f32::NAN;
-    }
-    if mx == 0.0 {
-        return 0.0;
-    }
+    let swap = ay.gt(ax);
+    let mn = V::select(swap, ax, ay);
+    let mx = V::select(swap, ay, ax);
+    // 0/0 is NaN here, replaced at the end.
     let a = mn / mx;
     let s = a * a;
-    let p = (((-0.011_721_2 * s + 0.052_653_32) * s - 0.116_432_87) * s + 0.193_543_46) * s
-        - 0.332_623_48;
-    let mut r = p * s * a + a;
-    if ay > ax {
-        r = FRAC_PI_2 - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
-    if y < 0.0 {
-        -r
-    } else {
-        r
-    }
+    let p = (((c(-0.011_721_2) * s + c(0.052_653_32)) * s - c(0.116_432_87)) * s + c(0.193_543_46))
+        * s
+        - c(0.332_623_48);
+    let r = p * s * a + a;
+    let r = V::select(swap, c(FRAC_PI_2) - r, r);
+    let r = V::select(x.lt(c(0.0)), c(PI) - r, r);
+    let r = V::select(y.lt(c(0.0)), -r, r);
+    V::select(mx.eq(c(0.0)), c(0.0), r)
 }
 
 /// The largest absolute error of [`ln_1p_approx`] for `x ≥ 0` (measured

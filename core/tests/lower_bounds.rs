@@ -152,3 +152,71 @@ fn box_bounds_never_exceed_the_bound_of_a_point_in_the_box() {
     let r = check_box_bounds("trailer", &trailer, [5.0, 5.0, 0.0, 0.0], 100_000);
     eprintln!("trailer: mean box/point bound {r:.3}");
 }
+
+#[test]
+fn batched_dubins_bounds_equal_single_ones_bit_for_bit() {
+    // The four-lane (SSE2 on x86-64) bound must give the scalar bits for
+    // every input: random poses at every scale, coincident and opposite
+    // poses, huge and non-finite coordinates, every batch length.
+    let mut rng = Rng::seed(17);
+    let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::MAX, f32::INFINITY, f32::NAN];
+    for &turn_rate in &[0.5f32, 1.38, 3.0] {
+        let car = DubinsCar::new(DubinsParams {
+            turn_rate,
+            ..DubinsParams::default()
+        })
+        .unwrap();
+        for round in 0..3000 {
+            let n = 1 + round % 23;
+            let span = [0.01, 1.0, 10.0, 1e4][round % 4];
+            let to = random_pose(&mut rng, span);
+            let mut from: Vec<[f32; 3]> = (0..n).map(|_| random_pose(&mut rng, span)).collect();
+            if round % 5 == 0 {
+                from[0] = to;
+                let k = rng.below(n as u32) as usize;
+                from[k][rng.below(3) as usize] = specials[rng.below(7) as usize];
+            }
+            let pf: Vec<_> = from.iter().map(|x| car.prepare(x)).collect();
+            let pt = car.prepare(&to);
+            let mut out = vec![f32::NAN; n];
+            car.time_lower_bounds_prepared(&from, &pf, &to, &pt, &mut out);
+            for ((x, p), o) in from.iter().zip(&pf).zip(&out) {
+                let single = car.time_lower_bound_prepared(x, p, &to, &pt);
+                assert_eq!(o.to_bits(), single.to_bits(), "{x:?} → {to:?}");
+                assert_eq!(single.to_bits(), car.time_lower_bound(x, &to).to_bits());
+            }
+        }
+    }
+}
+
+#[test]
+fn pose_to_point_relaxation_is_the_free_heading_optimum() {
+    // Outside both turning circles the relaxation is the shortest path to
+    // the point with any final heading (Bui et al.): never above the Dubins
+    // length to any heading, and within the heading grid's resolution of
+    // the best of 720 headings.
+    use l4kde_core::system::dubins::pose_to_point_length;
+    let mut rng = Rng::seed(23);
+    let rho = 1.5f32;
+    let mut checked = 0;
+    while checked < 400 {
+        let p = [rng.range(-8.0, 8.0), rng.range(-8.0, 8.0)];
+        let outside = |cy: f32| p[0] * p[0] + (p[1] - cy) * (p[1] - cy) > rho * rho * 1.01;
+        if !(outside(rho) && outside(-rho)) {
+            continue;
+        }
+        checked += 1;
+        let relax = pose_to_point_length(p[0], p[1].abs(), rho);
+        let best = (0..720)
+            .map(|k| {
+                let th = -core::f32::consts::PI + k as f32 * core::f32::consts::TAU / 720.0;
+                dubins_length(&[0.0, 0.0, 0.0], &[p[0], p[1], th], rho)
+            })
+            .fold(f32::INFINITY, f32::min);
+        assert!(
+            relax <= best * (1.0 + 1e-5) + 1e-5,
+            "{p:?}: {relax} > {best}"
+        );
+        assert!(relax >= best - 0.02 * rho, "{p:?}: {relax} ≪ {best}");
+    }
+}

@@ -17,6 +17,9 @@ use crate::system::Vector;
 /// Item tag of a point entry in the queue (node entries carry no tag).
 const POINT: u32 = 1 << 31;
 
+/// Points of a leaf handed to [`Visitor::point_bounds`] at once.
+const LEAF_CHUNK: usize = 16;
+
 /// What a best-first search asks of its user.
 pub trait Visitor<X> {
     /// A value never above the bound of any point whose canonical
@@ -26,6 +29,22 @@ pub trait Visitor<X> {
 
     /// The lower bound of point `id`, or `None` to skip it (a filter).
     fn point_bound(&mut self, id: u32) -> Option<f32>;
+
+    /// [`Visitor::point_bound`] of each of `ids` into `out` (the points of
+    /// one leaf), for visitors that bound several points faster together.
+    /// The default calls `point_bound` for each.
+    fn point_bounds(&mut self, ids: &[u32], out: &mut [Option<f32>]) {
+        for (o, &id) in out.iter_mut().zip(ids) {
+            *o = self.point_bound(id);
+        }
+    }
+
+    /// Whether the search should hand leaves to [`Visitor::point_bounds`]
+    /// (else it calls [`Visitor::point_bound`] point by point, which costs
+    /// less for cheap bounds). The default is `false`.
+    fn batches_points(&self) -> bool {
+        false
+    }
 
     /// Point `id`, reached in increasing order of its bound `bound`.
     fn visit(&mut self, id: u32, bound: f32);
@@ -103,7 +122,7 @@ impl<X: Vector> KdIndex<'_, X> {
             let Some(node) = nodes.get(item as usize) else {
                 continue;
             };
-            if node.is_leaf() {
+            if node.is_leaf() && !visitor.batches_points() {
                 let mut id = node.child;
                 while let Some(&link) = links.get(id as usize) {
                     let next_id = link.0;
@@ -119,6 +138,35 @@ impl<X: Vector> KdIndex<'_, X> {
                         }
                     }
                     id = next_id;
+                }
+            } else if node.is_leaf() {
+                // The leaf's points, bounded LEAF_CHUNK at a time.
+                let mut ids = [0u32; LEAF_CHUNK];
+                let mut bounds = [None; LEAF_CHUNK];
+                let mut id = node.child;
+                loop {
+                    let mut k = 0;
+                    while let (Some(&link), true) = (links.get(id as usize), k < LEAF_CHUNK) {
+                        ids[k] = id;
+                        k += 1;
+                        id = link.0;
+                    }
+                    if k == 0 {
+                        break;
+                    }
+                    visitor.point_bounds(&ids[..k], &mut bounds[..k]);
+                    for (&pid, lb) in ids[..k].iter().zip(&bounds[..k]) {
+                        let Some(lb) = *lb else { continue };
+                        let lb = sane(lb);
+                        if lb <= bound {
+                            if queued_points < point_room && heap.push(lb, pid | POINT).is_ok() {
+                                queued_points += 1;
+                            } else {
+                                visitor.visit(pid, lb);
+                                visited += 1;
+                            }
+                        }
+                    }
                 }
             } else if node.is_inner() {
                 let c = node.child as usize;

@@ -208,6 +208,7 @@ impl<S: System> Planner<S> for AnytimeRrt {
                 wd = (wd - step).max(floor);
                 wc = (wc + step).min(1.0);
                 reset_keeping_path(sys, tree, selector, root, old, Some(id));
+                selector.weigh_cost(sys, tree, wc);
             }
         }
         run.end(Status::Stopped)

@@ -199,6 +199,7 @@ impl<S: System> Planner<S> for AoRrt {
                 } else {
                     p.cost_weight
                 };
+                selector.weigh_cost(sys, tree, w);
                 let hopeless = count_hopeless(problem, tree, cost, id);
                 if hopeless as f32 > p.rebuild_fraction * tree.len() as f32 {
                     rebuild(problem, tree, selector, cost, id);

@@ -140,6 +140,17 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         car.time_lower_bound_prepared(from, prepared, &to.state, &to.prepared)
     }
 
+    fn lower_bounds_prepared(
+        &self,
+        car: &DubinsCar,
+        from: &[[f32; 3]],
+        prepared: &[Prepared],
+        to: &PreparedState<[f32; 3]>,
+        out: &mut [f32],
+    ) {
+        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+    }
+
     fn lower_bound_box(&self, car: &DubinsCar, lo: &[f32; 3], hi: &[f32; 3], to: &[f32; 3]) -> f32 {
         car.time_lower_bound_box(lo, hi, to)
     }

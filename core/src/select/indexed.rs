@@ -5,15 +5,28 @@
 //! through the [`NodeSelector`] hooks (`inserted`, `removed`, `clear`) and
 //! answers a [`Query`] like this:
 //!
-//! 1. visit index cells and then nodes in increasing order of the scorer's
-//!    lower bound ([`TransitionScorer::lower_bound_box`] on a cell,
-//!    [`TransitionScorer::lower_bound`] on a node), skipping nodes the
-//!    query's filters reject ([`Query::admits`]);
-//! 2. collect visited nodes into batches of
-//!    [`TransitionScorer::batch_hint`] and score them with
-//!    [`TransitionScorer::score_batch`], feeding every score to the shared
-//!    rule logic, [`Choice`];
+//! 1. visit index cells and then nodes in increasing order of a lower
+//!    bound on the rule's value ([`Choice::value_bound`] of the scorer's
+//!    bound, [`TransitionScorer::lower_bound_box`] on a cell and
+//!    [`TransitionScorer::lower_bound_prepared`] on a node, and of the
+//!    cell's smallest or the node's cost-to-come), skipping nodes the
+//!    query's filters reject ([`Query::admits`]) and cells none of whose
+//!    nodes pass the cost filter;
+//! 2. collect visited nodes into batches and score them with
+//!    [`TransitionScorer::score_prepared`], feeding every score to the
+//!    shared rule logic, [`Choice`]. The first batch holds
+//!    [`TransitionScorer::batch_hint`] candidates and each next one twice
+//!    as many, up to [`BATCH`] (a scorer with a hint of 1 keeps 1): a query
+//!    that needs few candidates stops after a small batch, one that needs
+//!    many scores them in the large batches a network evaluates fastest;
 //! 3. stop as soon as the next lower bound exceeds [`Choice::prune_bound`].
+//!
+//! The nodes' [`Prepared`] quantities are computed when they are inserted
+//! (with [`IndexedSelector::with_prepared`]) and the target's once per
+//! query, so that bounding and scoring a node evaluates no transcendental.
+//! Planners whose rule adds the cost-to-come ([`NodeSelector::weigh_cost`])
+//! make the index split on cost as on a coordinate, so that its cells are
+//! bounded in cost too.
 //!
 //! **Exactness.** If the scorer's bounds never exceed its scores (clamp a
 //! network's prediction to the bound), every node that could change the
@@ -29,8 +42,8 @@
 //! [`IndexedSelector::fallbacks`].
 
 use super::{
-    scan, Choice, NodeSelector, Query, SelectionStats, SelectorFull, TransitionScorer, TreeOf,
-    BATCH,
+    scan, Choice, NodeSelector, Query, Rule, SelectionStats, SelectorFull, TransitionScorer,
+    TreeOf, BATCH,
 };
 use crate::index::{IndexError, IndexStorage, KdIndex, Metric, Visitor};
 use crate::system::{Prepared, PreparedState, System, Vector};
@@ -51,6 +64,9 @@ pub struct IndexedSelector<'s, X, Sc> {
     /// then a search prepares the states it bounds as it goes (the same
     /// bits, more work).
     prepared: &'s mut [Prepared],
+    /// Working arrays of a query, kept here so that a query does not
+    /// initialise them.
+    scratch: Scratch<X>,
     /// Candidates scored so far (for benchmarks).
     pub scored: u64,
     /// Queries answered so far.
@@ -83,6 +99,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scorer,
             index: KdIndex::new(storage, Metric::of(system), bucket)?,
             prepared: &mut [],
+            scratch: Scratch::new(),
             scored: 0,
             queries: 0,
             fallbacks: 0,
@@ -156,6 +173,17 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
         self.index.remove(tree, id.0);
     }
 
+    /// Splits the index on cost-to-come with this weight from now on
+    /// ([`KdIndex::set_key_weight`]); when cost starts to count, the index
+    /// is rebuilt so that its existing cells split on cost too.
+    fn weigh_cost(&mut self, _system: &S, tree: &TreeOf<'_, S>, weight: f32) {
+        let before = self.index.key_weight();
+        self.index.set_key_weight(weight);
+        if before == 0.0 && self.index.key_weight() > 0.0 && !self.index.is_empty() {
+            self.index.rebuild(tree);
+        }
+    }
+
     fn select(
         &mut self,
         system: &S,
@@ -169,9 +197,35 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
             self.scored += scored as u64;
             return id;
         }
+        // The two properties of a query that the search's inner loops test
+        // become constants of its code (four instances).
+        let costly = matches!(query.rule, Rule::Weighted { .. } | Rule::StateCost { .. })
+            || query.cost_below < f32::INFINITY;
+        let (choice, scored) = match (self.scorer.prepares(), costly) {
+            (false, false) => self.search::<S, false, false>(system, tree, query),
+            (false, true) => self.search::<S, false, true>(system, tree, query),
+            (true, false) => self.search::<S, true, false>(system, tree, query),
+            (true, true) => self.search::<S, true, true>(system, tree, query),
+        };
+        self.scored += scored as u64;
+        choice.finish()
+    }
+}
+
+impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
+    /// One bounded search; `PREP`: the scorer prepares states, `COST`: the
+    /// rule or the filter involves cost-to-come.
+    fn search<S: System<State = X>, const PREP: bool, const COST: bool>(
+        &mut self,
+        system: &S,
+        tree: &TreeOf<'_, S>,
+        query: &Query<'_, X>,
+    ) -> (Choice, usize)
+    where
+        Sc: TransitionScorer<S>,
+    {
         let limit = self.scorer.batch_hint().clamp(1, BATCH);
-        let prepares = self.scorer.prepares();
-        let target = if prepares {
+        let target = if PREP {
             PreparedState::new(system, query.target)
         } else {
             PreparedState {
@@ -179,32 +233,66 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
                 prepared: [0.0; 4],
             }
         };
-        let mut v = Search {
+        let mut v = Search::<'_, '_, S, Sc, PREP, COST> {
             scorer: &mut self.scorer,
             system,
             tree,
             query,
             target,
-            cache: if prepares { &*self.prepared } else { &[] },
-            prepares,
+            cache: if PREP { &*self.prepared } else { &[] },
             choice: Choice::new(query),
-            states: [S::State::default(); BATCH],
+            n: 0,
+            limit,
+            grow: limit > 1,
+            scored: 0,
+            scratch: &mut self.scratch,
+        };
+        self.index.best_first(&mut v);
+        (v.choice, v.scored)
+    }
+}
+
+/// Nodes of a leaf bounded together.
+const LEAF_BATCH: usize = 16;
+
+/// The working arrays of a query: the candidates collected for the next
+/// [`TransitionScorer::score_prepared`], and the states of a leaf's nodes
+/// gathered for one [`TransitionScorer::lower_bounds_prepared`].
+#[derive(Debug)]
+struct Scratch<X> {
+    states: [X; BATCH],
+    prepared: [Prepared; BATCH],
+    ids: [NodeId; BATCH],
+    costs: [f32; BATCH],
+    scores: [f32; BATCH],
+    leaf_states: [X; LEAF_BATCH],
+    leaf_prepared: [Prepared; LEAF_BATCH],
+    leaf_costs: [f32; LEAF_BATCH],
+    leaf_bounds: [f32; LEAF_BATCH],
+    /// Where each gathered node sits in the leaf's chunk.
+    leaf_slot: [u8; LEAF_BATCH],
+}
+
+impl<X: Vector> Scratch<X> {
+    fn new() -> Self {
+        Scratch {
+            states: [X::ZERO; BATCH],
             prepared: [[0.0; 4]; BATCH],
             ids: [NodeId(0); BATCH],
             costs: [0.0; BATCH],
             scores: [0.0; BATCH],
-            n: 0,
-            limit,
-            scored: 0,
-        };
-        self.index.best_first(&mut v);
-        self.scored += v.scored as u64;
-        v.choice.finish()
+            leaf_states: [X::ZERO; LEAF_BATCH],
+            leaf_prepared: [[0.0; 4]; LEAF_BATCH],
+            leaf_costs: [0.0; LEAF_BATCH],
+            leaf_bounds: [0.0; LEAF_BATCH],
+            leaf_slot: [0; LEAF_BATCH],
+        }
     }
 }
 
-/// The best-first visitor of one query.
-struct Search<'a, 't, S: System, Sc> {
+/// The best-first visitor of one query (`PREP`, `COST`: see
+/// [`IndexedSelector::search`]).
+struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool> {
     scorer: &'a mut Sc,
     system: &'a S,
     tree: &'a TreeOf<'t, S>,
@@ -212,24 +300,24 @@ struct Search<'a, 't, S: System, Sc> {
     target: PreparedState<S::State>,
     /// The nodes' prepared quantities, if kept (else prepared on the fly).
     cache: &'a [Prepared],
-    prepares: bool,
     choice: Choice,
-    states: [S::State; BATCH],
-    prepared: [Prepared; BATCH],
-    ids: [NodeId; BATCH],
-    costs: [f32; BATCH],
-    scores: [f32; BATCH],
     n: usize,
+    /// Candidates to collect before the next flush.
     limit: usize,
+    /// Whether `limit` doubles after each flush (scorers that batch).
+    grow: bool,
     scored: usize,
+    scratch: &'a mut Scratch<S::State>,
 }
 
-impl<S: System, Sc: TransitionScorer<S>> Search<'_, '_, S, Sc> {
+impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool>
+    Search<'_, '_, S, Sc, PREP, COST>
+{
     /// The prepared quantities of node `id` with state `x`: kept, computed,
     /// or (for a scorer that does not read them) zeros.
     #[inline]
     fn prepared_of(&self, id: u32, x: &S::State) -> Prepared {
-        if !self.prepares {
+        if !PREP {
             return [0.0; 4];
         }
         match self.cache.get(id as usize) {
@@ -239,19 +327,75 @@ impl<S: System, Sc: TransitionScorer<S>> Search<'_, '_, S, Sc> {
     }
 }
 
-impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S, Sc> {
+impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Visitor<S::State>
+    for Search<'_, '_, S, Sc, PREP, COST>
+{
     /// The rule's value bound ([`Choice::value_bound`]) at the scorer's
     /// cell bound and the cell's smallest cost-to-come; `+∞` for a cell
     /// whose nodes all fail the query's cost filter.
     #[inline]
     fn box_bound(&mut self, lo: &S::State, hi: &S::State, cost_lo: f32) -> f32 {
-        if cost_lo >= self.query.cost_below {
+        if COST && cost_lo >= self.query.cost_below {
             return f32::INFINITY;
         }
         let score = self
             .scorer
             .lower_bound_box(self.system, lo, hi, self.query.target);
-        self.choice.value_bound(score, cost_lo)
+        if COST {
+            self.choice.value_bound(score, cost_lo)
+        } else {
+            score
+        }
+    }
+
+    /// [`Visitor::point_bound`] of a leaf's points, with one call of
+    /// [`TransitionScorer::lower_bounds_prepared`] for those that pass the
+    /// query's filters.
+    /// Scorers that prepare states bound a leaf's nodes together; the
+    /// others (the Euclidean baseline) one at a time.
+    fn batches_points(&self) -> bool {
+        PREP
+    }
+
+    fn point_bounds(&mut self, ids: &[u32], out: &mut [Option<f32>]) {
+        let scratch = &mut *self.scratch;
+        for (chunk, outs) in ids.chunks(LEAF_BATCH).zip(out.chunks_mut(LEAF_BATCH)) {
+            let mut k = 0;
+            for (i, (&id, o)) in chunk.iter().zip(outs.iter_mut()).enumerate() {
+                *o = None;
+                let Some(node) = self.tree.slot(id as usize) else {
+                    continue;
+                };
+                if !self.query.admits(node.is_active(), node.cost) {
+                    continue;
+                }
+                scratch.leaf_states[k] = node.state;
+                scratch.leaf_prepared[k] = match self.cache.get(id as usize) {
+                    Some(p) => *p,
+                    None => self.system.prepare(&node.state),
+                };
+                scratch.leaf_costs[k] = node.cost;
+                scratch.leaf_slot[k] = i as u8;
+                k += 1;
+            }
+            self.scorer.lower_bounds_prepared(
+                self.system,
+                &scratch.leaf_states[..k],
+                &scratch.leaf_prepared[..k],
+                &self.target,
+                &mut scratch.leaf_bounds[..k],
+            );
+            for j in 0..k {
+                if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
+                    let b = scratch.leaf_bounds[j];
+                    *o = Some(if COST {
+                        self.choice.value_bound(b, scratch.leaf_costs[j])
+                    } else {
+                        b
+                    });
+                }
+            }
+        }
     }
 
     /// The rule's value bound at the scorer's bound and the node's cost.
@@ -265,7 +409,11 @@ impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S,
         let score =
             self.scorer
                 .lower_bound_prepared(self.system, &node.state, &prepared, &self.target);
-        Some(self.choice.value_bound(score, node.cost))
+        Some(if COST {
+            self.choice.value_bound(score, node.cost)
+        } else {
+            score
+        })
     }
 
     #[inline]
@@ -274,10 +422,12 @@ impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S,
             return;
         };
         let n = self.n.min(BATCH - 1);
-        self.states[n] = node.state;
-        self.prepared[n] = self.prepared_of(id, &node.state);
-        self.ids[n] = NodeId(id);
-        self.costs[n] = node.cost;
+        let prepared = self.prepared_of(id, &node.state);
+        let b = &mut *self.scratch;
+        b.states[n] = node.state;
+        b.prepared[n] = prepared;
+        b.ids[n] = NodeId(id);
+        b.costs[n] = node.cost;
         self.n = n + 1;
         if self.n >= self.limit {
             self.flush();
@@ -295,19 +445,22 @@ impl<S: System, Sc: TransitionScorer<S>> Visitor<S::State> for Search<'_, '_, S,
         if n == 0 {
             return false;
         }
+        let b = &mut *self.scratch;
         self.scorer.score_prepared(
             self.system,
-            &self.states[..n],
-            &self.prepared[..n],
+            &b.states[..n],
+            &b.prepared[..n],
             &self.target,
-            &mut self.scores[..n],
+            &mut b.scores[..n],
         );
         for i in 0..n {
-            self.choice
-                .offer(self.ids[i], self.scores[i], self.costs[i]);
+            self.choice.offer(b.ids[i], b.scores[i], b.costs[i]);
         }
         self.scored += n;
         self.n = 0;
+        if self.grow {
+            self.limit = (2 * self.limit).min(BATCH);
+        }
         true
     }
 }

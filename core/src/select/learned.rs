@@ -152,6 +152,17 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         system.time_lower_bound_prepared(from, prepared, &to.state, &to.prepared)
     }
 
+    fn lower_bounds_prepared(
+        &self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        out: &mut [f32],
+    ) {
+        system.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+    }
+
     fn batch_hint(&self) -> usize {
         self.batch.max(1)
     }

@@ -153,6 +153,22 @@ pub trait TransitionScorer<S: System> {
         self.lower_bound(system, from, &to.state)
     }
 
+    /// [`TransitionScorer::lower_bound_prepared`] of each `from[i]` into
+    /// `out[i]` (below the shortest slice): the same bits, computed
+    /// together where that is faster. The default calls the single form.
+    fn lower_bounds_prepared(
+        &self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        out: &mut [f32],
+    ) {
+        for ((o, x), p) in out.iter_mut().zip(from).zip(prepared) {
+            *o = self.lower_bound_prepared(system, x, p, to);
+        }
+    }
+
     /// A value never above the score of `from → to` for *any* `from` whose
     /// canonical coordinates (angles wrapped into `[-π, π)`) lie in the box
     /// `lo ≤ from ≤ hi` (coordinate-wise; angular intervals do not wrap).
@@ -210,6 +226,14 @@ pub trait NodeSelector<S: System> {
 
     /// A node is about to be removed from `tree`.
     fn removed(&mut self, _system: &S, _tree: &TreeOf<'_, S>, _id: NodeId) {}
+
+    /// The planner's rule now adds the nodes' cost-to-come to the score
+    /// with about this weight (AO-RRT after its first solution,
+    /// Anytime-RRT as its cost weight grows); 0 when it no longer does. A
+    /// selector with an index may then index the cost like a coordinate
+    /// (the state-cost space), so that its bounds prune by cost too. The
+    /// answers never depend on it. The default does nothing.
+    fn weigh_cost(&mut self, _system: &S, _tree: &TreeOf<'_, S>, _weight: f32) {}
 
     /// The node the query asks for, or `None` when no node passes the filters.
     fn select(

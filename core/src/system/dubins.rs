@@ -37,7 +37,10 @@
 //! smallest distance and angles over an index cell.
 
 use super::{PositionGoal, Prepared, System};
-use crate::math::{angle_diff, atan2_approx, cos, sin, wrap_angle, ATAN2_APPROX_ERROR};
+use crate::lanes::{F32x4, Lanes};
+use crate::math::{
+    angle_diff, atan2_approx, atan2_lanes, cos, sin, wrap_angle, ATAN2_APPROX_ERROR,
+};
 use crate::rng::Rng;
 use crate::world::World;
 use core::f32::consts::PI;
@@ -288,11 +291,23 @@ impl System for DubinsCar {
         pb: &Prepared,
     ) -> f32 {
         let rho = 1.0 / self.params.turn_rate;
-        let t = length_lower_bound(a, pa, b, pb, rho) / self.params.speed_max;
-        if t.is_nan() {
-            0.0
-        } else {
-            t
+        length_lower_bound(a, pa, b, pb, rho) / self.params.speed_max
+    }
+
+    /// [`length_lower_bounds`] over `v_max`.
+    fn time_lower_bounds_prepared(
+        &self,
+        from: &[[f32; 3]],
+        pf: &[Prepared],
+        to: &[f32; 3],
+        pt: &Prepared,
+        out: &mut [f32],
+    ) {
+        let rho = 1.0 / self.params.turn_rate;
+        length_lower_bounds(from, pf, to, pt, rho, out);
+        let v = self.params.speed_max;
+        for o in out.iter_mut().take(from.len().min(pf.len())) {
+            *o /= v;
         }
     }
 
@@ -320,7 +335,9 @@ impl System for DubinsCar {
         // Heading interval of the box as centre ± half-width.
         let (h_mid, h_half) = (0.5 * (lo[2] + hi[2]), 0.5 * (hi[2] - lo[2]));
         let slack = |x: f32| (x - ANGLE_SLACK).max(0.0);
-        let turn = slack(angle_diff(b[2], h_mid).abs() - h_half);
+        // A point's bound takes up to 2·ATAN2_APPROX_ERROR off its heading
+        // difference (approximation and margin): the cell's loses as much.
+        let turn = slack(angle_diff(b[2], h_mid).abs() - h_half - 2.0 * ATAN2_APPROX_ERROR);
         let (alpha, beta) = if dx > 0.0 || dy > 0.0 {
             let (p_mid, p_half) = direction_arc(lo, hi, b);
             // A point's bound may take up to 2·ATAN2_APPROX_ERROR off its
@@ -363,11 +380,12 @@ const ANGLE_SLACK: f32 = 1e-4;
 /// with no critical point, increasing from −1/2 to −0.2 at `x = π`), so the
 /// bound grows with `x`. At `x = π` it is 3.135 against `g(π) = π`.
 /// Larger inputs are clamped to π.
-#[inline]
-fn turn_loss(x: f32) -> f32 {
-    let x = x.clamp(0.0, PI);
+#[inline(always)]
+fn turn_loss<V: Lanes>(x: V) -> V {
+    let c = V::splat;
+    let x = x.max(c(0.0)).min(c(PI));
     let x2 = x * x;
-    x * x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0 - x2 / 362_880.0)))
+    x * x2 * (c(1.0 / 6.0) - x2 * (c(1.0 / 120.0) - x2 * (c(1.0 / 5040.0) - x2 / c(362_880.0))))
 }
 
 /// A lower bound on the length of every path of curvature at most `1/ρ`
@@ -399,6 +417,13 @@ fn turn_loss(x: f32) -> f32 {
 /// (as on an index cell) give a smaller bound. `core/tests/systems.rs`
 /// checks it against exact Dubins lengths.
 pub fn heading_aware_length(d: f32, turn: f32, alpha: f32, beta: f32, rho: f32) -> f32 {
+    heading_aware_lanes(d, turn, alpha, beta, rho)
+}
+
+/// [`heading_aware_length`] on [`Lanes`].
+#[inline(always)]
+fn heading_aware_lanes<V: Lanes>(d: V, turn: V, alpha: V, beta: V, rho: f32) -> V {
+    let rho = V::splat(rho);
     let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
     let start = (rho * alpha).min(d + rho * ga);
     let end = (rho * beta).min(d + rho * gb);
@@ -434,23 +459,68 @@ pub fn length_lower_bound(
     pb: &Prepared,
     rho: f32,
 ) -> f32 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let (ca, sa, cb, sb) = (pa[0], pa[1], pb[0], pb[1]);
+    length_lower_bound_lane(b[0] - a[0], b[1] - a[1], pa[0], pa[1], pb[0], pb[1], rho)
+}
+
+/// [`length_lower_bound`] of many poses `from[i]` (prepared `pf[i]`) to
+/// one pose `to`, into `out[i]`, for `i` below the shortest slice: the
+/// same bits as one call each, four poses per step through [`F32x4`]
+/// (one SSE2 instruction per operation on x86-64).
+#[inline]
+pub fn length_lower_bounds(
+    from: &[[f32; 3]],
+    pf: &[Prepared],
+    to: &[f32; 3],
+    pt: &Prepared,
+    rho: f32,
+    out: &mut [f32],
+) {
+    let (cb, sb) = (F32x4::splat(pt[0]), F32x4::splat(pt[1]));
+    for ((xs, ps), os) in from.chunks(4).zip(pf.chunks(4)).zip(out.chunks_mut(4)) {
+        let n = xs.len().min(ps.len()).min(os.len());
+        let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 4], [0.0f32; 4], [1.0f32; 4], [0.0f32; 4]);
+        for k in 0..n {
+            dx[k] = to[0] - xs[k][0];
+            dy[k] = to[1] - xs[k][1];
+            ca[k] = ps[k][0];
+            sa[k] = ps[k][1];
+        }
+        let l = length_lower_bound_lane(
+            F32x4::from_array(dx),
+            F32x4::from_array(dy),
+            F32x4::from_array(ca),
+            F32x4::from_array(sa),
+            cb,
+            sb,
+            rho,
+        )
+        .to_array();
+        os[..n].copy_from_slice(&l[..n]);
+    }
+}
+
+/// The body of [`length_lower_bound`], from the offset `(dx, dy)` of `b`
+/// from `a` and both headings' cosines and sines, on [`Lanes`]. The
+/// heading difference is the approximate angle of
+/// `(cos(θb − θa), |sin(θb − θa)|)` less its error, like `α` and `β`.
+#[inline(always)]
+fn length_lower_bound_lane<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V, rho: f32) -> V {
+    let c = V::splat;
+    let eps = c(ATAN2_APPROX_ERROR);
     // b's position in a's frame, and the chord a → b in b's frame.
     let (ax, ay) = (ca * dx + sa * dy, (ca * dy - sa * dx).abs());
     let (bx, by) = (cb * dx + sb * dy, (cb * dy - sb * dx).abs());
-    let d = crate::math::sqrt(dx * dx + dy * dy);
-    let turn = angle_diff(b[2], a[2]).abs();
-    let heading = if d > 0.0 {
-        let alpha = (atan2_approx(ay, ax) - ATAN2_APPROX_ERROR).max(0.0);
-        let beta = (atan2_approx(by, bx) - ATAN2_APPROX_ERROR).max(0.0);
-        heading_aware_length(d, turn, alpha, beta, rho)
-    } else {
-        rho * turn
-    };
-    let forward = pose_to_point_length(ax, ay, rho);
-    let backward = pose_to_point_length(bx, by, rho);
-    heading.max(forward).max(backward)
+    let d = (dx * dx + dy * dy).sqrt();
+    let (cos_turn, sin_turn) = (cb * ca + sb * sa, (sb * ca - cb * sa).abs());
+    let turn = (atan2_lanes(sin_turn, cos_turn) - eps).max(c(0.0));
+    let alpha = (atan2_lanes(ay, ax) - eps).max(c(0.0));
+    let beta = (atan2_lanes(by, bx) - eps).max(c(0.0));
+    // With d = 0 the angles are 0 and the bound is max(0, ρ·turn).
+    let heading = heading_aware_lanes(d, turn, alpha, beta, rho);
+    let forward = pose_to_point_lanes(ax, ay, rho);
+    let backward = pose_to_point_lanes(bx, by, rho);
+    let l = heading.max(forward).max(backward);
+    V::select(l.is_nan(), c(0.0), l)
 }
 
 /// A lower bound on the length of every forward path of curvature at most
@@ -478,32 +548,39 @@ pub fn length_lower_bound(
 /// `raw − ε + 2π`. The result loses a relative 10⁻⁶ for float rounding.
 #[inline]
 pub fn pose_to_point_length(x: f32, y: f32, rho: f32) -> f32 {
-    let r2 = rho * rho;
-    let (yl, yr) = (y - rho, y + rho);
+    pose_to_point_lanes(x, y, rho)
+}
+
+/// [`pose_to_point_length`] on [`Lanes`], without branches.
+#[inline(always)]
+fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
+    let c = V::splat;
+    let (r, r2) = (c(rho), c(rho * rho));
+    let (yl, yr) = (y - r, y + r);
     let dl2 = x * x + yl * yl;
-    if dl2 < r2 || dl2.is_nan() {
-        // Inside the left circle (or NaN input).
-        return 0.0;
-    }
     let dr2 = x * x + yr * yr;
-    let tl = crate::math::sqrt(dl2 - r2);
-    let tr = crate::math::sqrt(dr2 - r2);
-    let eps = ATAN2_APPROX_ERROR;
+    // Inside the left circle the roots are of negative numbers (NaN); the
+    // result is replaced by 0 below.
+    let tl = (dl2 - r2).sqrt();
+    let tr = (dr2 - r2).sqrt();
+    let eps = c(ATAN2_APPROX_ERROR);
     // φ = angle(p − c) + atan(ρ/t) is the angle of the product of the
     // complex numbers (p − c) and (t + iρ): one arctangent.
-    let phi = |cx: f32, cy: f32, t: f32| {
-        let raw = atan2_approx(cx * rho + cy * t, cx * t - cy * rho);
-        if raw >= -eps {
-            (raw - eps).max(0.0)
-        } else {
-            raw - eps + crate::math::TAU
-        }
+    let phi = |cx: V, cy: V, t: V| {
+        let raw = atan2_lanes(cx * r + cy * t, cx * t - cy * r);
+        V::select(
+            raw.ge(-eps),
+            (raw - eps).max(c(0.0)),
+            raw - eps + c(crate::math::TAU),
+        )
     };
     // LS: centre (0, ρ); RS: the mirror image, centre (0, −ρ) seen from the
     // mirrored point (x, −y).
-    let left = rho * phi(x, yl, tl) + tl;
-    let right = rho * phi(x, -yr, tr) + tr;
-    left.min(right) * (1.0 - 1e-6)
+    let left = r * phi(x, yl, tl) + tl;
+    let right = r * phi(x, -yr, tr) + tr;
+    let l = left.min(right) * c(1.0 - 1e-6);
+    // Inside the left circle (or NaN input): no CS bound.
+    V::select(dl2.ge(r2), l, c(0.0))
 }
 
 /// The arc of directions from points of the rectangle `[lo, hi]` (first

@@ -173,6 +173,23 @@ pub trait System {
         self.time_lower_bound(a, b)
     }
 
+    /// [`System::time_lower_bound_prepared`] of each `from[i]` (prepared
+    /// `pf[i]`) to `to`, into `out[i]`, for `i` below the shortest slice:
+    /// the same bits as one call each. Systems override it with a loop the
+    /// compiler can vectorise; the default calls the single form.
+    fn time_lower_bounds_prepared(
+        &self,
+        from: &[Self::State],
+        pf: &[Prepared],
+        to: &Self::State,
+        pt: &Prepared,
+        out: &mut [f32],
+    ) {
+        for ((o, x), p) in out.iter_mut().zip(from).zip(pf) {
+            *o = self.time_lower_bound_prepared(x, p, to, pt);
+        }
+    }
+
     /// A lower bound on the time from `x` to any state of `goal` (0 inside
     /// it). Planners that prune by cost-to-come plus cost-to-go
     /// (Anytime-RRT, AO-RRT, SST, AO-EST) add it to a node's cost; it must

@@ -1,0 +1,461 @@
+//! Arithmetic written once for one `f32` and for four at a time.
+//!
+//! The lower bounds that prune node selection run for every tree node a
+//! search looks at. Written against [`Lanes`], a bound is one generic
+//! function: instantiated with `f32` it is the scalar bound every caller
+//! sees, instantiated with [`F32x4`] it bounds four nodes per instruction
+//! (SSE2 on x86-64, the baseline of every such CPU). Both give the same
+//! bits for every input, NaN and infinities included, because every
+//! operation of the trait is defined by its exact IEEE result:
+//!
+//! * `+ − × ÷` and [`Lanes::sqrt`] are correctly rounded (IEEE 754), in
+//!   scalar and vector instructions alike;
+//! * [`Lanes::max`] and [`Lanes::min`] are defined as `if a > b { a } else { b }`
+//!   and `if a < b { a } else { b }` — the second operand whenever a NaN is
+//!   involved or the two compare equal — which is exactly what `maxps` and
+//!   `minps` compute (not `f32::max`, which prefers the number to a NaN);
+//! * comparisons give lane masks, [`Lanes::select`] picks per lane.
+//!
+//! No operation is fused (no `a·b + c` in one rounding), so the order of
+//! evaluation written in the generic code is the order on every target. On
+//! targets without the SSE2 implementation [`F32x4`] is four scalars, so a
+//! Cortex-M computes the same bits as the host, only one lane at a time.
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// One `f32` or a fixed group of them, with the operations of the module
+/// docs.
+pub trait Lanes:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// A per-lane condition.
+    type Mask: Copy;
+
+    /// Every lane `v`.
+    fn splat(v: f32) -> Self;
+    /// `|x|` (clears the sign bit).
+    fn abs(self) -> Self;
+    /// The correctly rounded square root.
+    fn sqrt(self) -> Self;
+    /// `if self > o { self } else { o }`, per lane.
+    fn max(self, o: Self) -> Self;
+    /// `if self < o { self } else { o }`, per lane.
+    fn min(self, o: Self) -> Self;
+    /// `self > o`.
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `self < o`.
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `self >= o`.
+    fn ge(self, o: Self) -> Self::Mask;
+    /// `self == o`.
+    fn eq(self, o: Self) -> Self::Mask;
+    /// `self` is NaN.
+    fn is_nan(self) -> Self::Mask;
+    /// `if m { a } else { b }`, per lane.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+impl Lanes for f32 {
+    type Mask = bool;
+
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f32::from_bits(self.to_bits() & 0x7fff_ffff)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        crate::math::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        if self > o {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        if self < o {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> bool {
+        self == o
+    }
+    #[inline(always)]
+    fn is_nan(self) -> bool {
+        f32::is_nan(self)
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+pub use imp::F32x4;
+
+#[cfg(target_arch = "x86_64")]
+mod imp {
+    use super::Lanes;
+    use core::arch::x86_64::{
+        __m128, _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_castsi128_ps, _mm_cmpeq_ps,
+        _mm_cmpge_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_cmpunord_ps, _mm_div_ps, _mm_loadu_ps,
+        _mm_max_ps, _mm_min_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_epi32, _mm_set1_ps, _mm_sqrt_ps,
+        _mm_storeu_ps, _mm_sub_ps, _mm_xor_ps,
+    };
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Four `f32` lanes in an SSE2 register.
+    #[derive(Clone, Copy, Debug)]
+    pub struct F32x4(__m128);
+
+    // SAFETY (every block below): SSE and SSE2 are part of the x86-64
+    // baseline, so these intrinsics are always available; the loads and
+    // stores read and write exactly the four `f32` of the arrays passed.
+    impl F32x4 {
+        /// The lanes of an array.
+        #[inline(always)]
+        pub fn from_array(a: [f32; 4]) -> Self {
+            F32x4(unsafe { _mm_loadu_ps(a.as_ptr()) })
+        }
+        /// The lanes as an array.
+        #[inline(always)]
+        pub fn to_array(self) -> [f32; 4] {
+            let mut a = [0.0f32; 4];
+            unsafe { _mm_storeu_ps(a.as_mut_ptr(), self.0) };
+            a
+        }
+    }
+
+    macro_rules! binop {
+        ($tr:ident, $f:ident, $op:ident) => {
+            impl $tr for F32x4 {
+                type Output = F32x4;
+                #[inline(always)]
+                fn $f(self, o: F32x4) -> F32x4 {
+                    F32x4(unsafe { $op(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binop!(Add, add, _mm_add_ps);
+    binop!(Sub, sub, _mm_sub_ps);
+    binop!(Mul, mul, _mm_mul_ps);
+    binop!(Div, div, _mm_div_ps);
+
+    impl Neg for F32x4 {
+        type Output = F32x4;
+        #[inline(always)]
+        fn neg(self) -> F32x4 {
+            let sign = unsafe { _mm_castsi128_ps(_mm_set1_epi32(i32::MIN)) };
+            F32x4(unsafe { _mm_xor_ps(self.0, sign) })
+        }
+    }
+
+    impl Lanes for F32x4 {
+        type Mask = __m128;
+
+        #[inline(always)]
+        fn splat(v: f32) -> Self {
+            F32x4(unsafe { _mm_set1_ps(v) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            let mag = unsafe { _mm_castsi128_ps(_mm_set1_epi32(0x7fff_ffff)) };
+            F32x4(unsafe { _mm_and_ps(self.0, mag) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F32x4(unsafe { _mm_sqrt_ps(self.0) })
+        }
+        /// `maxps dst, src` gives `dst > src ? dst : src`.
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            F32x4(unsafe { _mm_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            F32x4(unsafe { _mm_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> __m128 {
+            unsafe { _mm_cmpgt_ps(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> __m128 {
+            unsafe { _mm_cmplt_ps(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> __m128 {
+            unsafe { _mm_cmpge_ps(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> __m128 {
+            unsafe { _mm_cmpeq_ps(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn is_nan(self) -> __m128 {
+            unsafe { _mm_cmpunord_ps(self.0, self.0) }
+        }
+        #[inline(always)]
+        fn select(m: __m128, a: Self, b: Self) -> Self {
+            F32x4(unsafe { _mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0)) })
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod imp {
+    use super::Lanes;
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Four `f32` lanes, computed one at a time with the scalar operations.
+    #[derive(Clone, Copy, Debug)]
+    pub struct F32x4([f32; 4]);
+
+    impl F32x4 {
+        /// The lanes of an array.
+        #[inline(always)]
+        pub fn from_array(a: [f32; 4]) -> Self {
+            F32x4(a)
+        }
+        /// The lanes as an array.
+        #[inline(always)]
+        pub fn to_array(self) -> [f32; 4] {
+            self.0
+        }
+        #[inline(always)]
+        fn map2(self, o: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+            let mut r = [0.0; 4];
+            for (r, (a, b)) in r.iter_mut().zip(self.0.iter().zip(o.0.iter())) {
+                *r = f(*a, *b);
+            }
+            F32x4(r)
+        }
+        #[inline(always)]
+        fn test(self, o: Self, f: impl Fn(f32, f32) -> bool) -> [bool; 4] {
+            let mut r = [false; 4];
+            for (r, (a, b)) in r.iter_mut().zip(self.0.iter().zip(o.0.iter())) {
+                *r = f(*a, *b);
+            }
+            r
+        }
+    }
+
+    macro_rules! binop {
+        ($tr:ident, $f:ident) => {
+            impl $tr for F32x4 {
+                type Output = F32x4;
+                #[inline(always)]
+                fn $f(self, o: F32x4) -> F32x4 {
+                    self.map2(o, |a, b| $tr::$f(a, b))
+                }
+            }
+        };
+    }
+    binop!(Add, add);
+    binop!(Sub, sub);
+    binop!(Mul, mul);
+    binop!(Div, div);
+
+    impl Neg for F32x4 {
+        type Output = F32x4;
+        #[inline(always)]
+        fn neg(self) -> F32x4 {
+            F32x4(self.0.map(|a| -a))
+        }
+    }
+
+    impl Lanes for F32x4 {
+        type Mask = [bool; 4];
+
+        #[inline(always)]
+        fn splat(v: f32) -> Self {
+            F32x4([v; 4])
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            F32x4(self.0.map(Lanes::abs))
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F32x4(self.0.map(Lanes::sqrt))
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            self.map2(o, Lanes::max)
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            self.map2(o, Lanes::min)
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> [bool; 4] {
+            self.test(o, |a, b| a > b)
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> [bool; 4] {
+            self.test(o, |a, b| a < b)
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> [bool; 4] {
+            self.test(o, |a, b| a >= b)
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> [bool; 4] {
+            self.test(o, |a, b| a == b)
+        }
+        #[inline(always)]
+        fn is_nan(self) -> [bool; 4] {
+            self.0.map(f32::is_nan)
+        }
+        #[inline(always)]
+        fn select(m: [bool; 4], a: Self, b: Self) -> Self {
+            let mut r = [0.0; 4];
+            for (i, r) in r.iter_mut().enumerate() {
+                *r = if m[i] { a.0[i] } else { b.0[i] };
+            }
+            F32x4(r)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Awkward values: zeros of both signs, infinities, NaN, subnormals.
+    const SPECIAL: [f32; 12] = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        0.5,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        1e-40,
+        -3.4e38,
+        2.0,
+        1e30,
+    ];
+
+    /// A scalar operation on two lanes' values.
+    type Scalar2 = fn(f32, f32) -> f32;
+
+    #[test]
+    fn four_lanes_equal_four_scalars_bit_for_bit() {
+        let mut rng = crate::rng::Rng::seed(21);
+        for round in 0..20_000 {
+            let mut a = [0.0f32; 4];
+            let mut b = [0.0f32; 4];
+            for k in 0..4 {
+                a[k] = if round % 3 == 0 {
+                    SPECIAL[rng.below(12) as usize]
+                } else {
+                    rng.range(-10.0, 10.0)
+                };
+                b[k] = if round % 5 == 0 {
+                    SPECIAL[rng.below(12) as usize]
+                } else {
+                    rng.range(-10.0, 10.0)
+                };
+            }
+            let (va, vb) = (F32x4::from_array(a), F32x4::from_array(b));
+            let ops: [(F32x4, Scalar2); 9] = [
+                (va + vb, |x, y| x + y),
+                (va - vb, |x, y| x - y),
+                (va * vb, |x, y| x * y),
+                (va / vb, |x, y| x / y),
+                (va.max(vb), Lanes::max),
+                (va.min(vb), Lanes::min),
+                (va.abs().sqrt(), |x, _| Lanes::sqrt(Lanes::abs(x))),
+                (-va, |x, _| -x),
+                (
+                    F32x4::select(va.gt(vb), va, F32x4::select(va.is_nan(), vb, va * vb)),
+                    |x, y| {
+                        if x > y {
+                            x
+                        } else if x.is_nan() {
+                            y
+                        } else {
+                            x * y
+                        }
+                    },
+                ),
+            ];
+            for (i, (v, f)) in ops.iter().enumerate() {
+                let got = v.to_array();
+                for k in 0..4 {
+                    let want = f(a[k], b[k]);
+                    assert_eq!(
+                        got[k].to_bits(),
+                        want.to_bits(),
+                        "op {i}: {} {}",
+                        a[k],
+                        b[k]
+                    );
+                }
+            }
+            let masks = [
+                (
+                    va.lt(vb),
+                    [a[0] < b[0], a[1] < b[1], a[2] < b[2], a[3] < b[3]],
+                ),
+                (
+                    va.ge(vb),
+                    [a[0] >= b[0], a[1] >= b[1], a[2] >= b[2], a[3] >= b[3]],
+                ),
+                (
+                    va.eq(vb),
+                    [a[0] == b[0], a[1] == b[1], a[2] == b[2], a[3] == b[3]],
+                ),
+            ];
+            for (m, want) in masks {
+                let got = F32x4::select(m, F32x4::splat(1.0), F32x4::splat(0.0)).to_array();
+                for k in 0..4 {
+                    assert_eq!(got[k] == 1.0, want[k]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn max_and_min_are_the_documented_selects() {
+        assert_eq!(Lanes::max(f32::NAN, 1.0), 1.0);
+        assert!(Lanes::max(1.0, f32::NAN).is_nan());
+        assert_eq!(Lanes::min(f32::NAN, 1.0), 1.0);
+        assert!(Lanes::min(1.0, f32::NAN).is_nan());
+        assert_eq!(Lanes::max(-0.0f32, 0.0).to_bits(), 0.0f32.to_bits());
+        assert_eq!(Lanes::max(0.0f32, -0.0).to_bits(), (-0.0f32).to_bits());
+    }
+}
