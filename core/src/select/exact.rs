@@ -124,9 +124,10 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         to: &PreparedState<[f32; 3]>,
         out: &mut [f32],
     ) {
-        for ((o, x), p) in out.iter_mut().zip(from).zip(prepared) {
-            let lb = car.time_lower_bound_prepared(x, p, &to.state, &to.prepared);
-            *o = dubins_time_above(car, x, &to.state, lb);
+        // The clamps first, four lanes at a time, then the Dubins lengths.
+        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+        for (o, x) in out.iter_mut().zip(from) {
+            *o = dubins_time_above(car, x, &to.state, *o);
         }
     }
 

@@ -117,12 +117,20 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         storage: IndexStorage<'s, X>,
         prepared: &'s mut [Prepared],
     ) -> Result<Self, IndexError> {
-        if prepared.len() < storage.links.len() {
+        Self::new(system, scorer, storage)?.keeping_prepared(prepared)
+    }
+
+    /// This selector, keeping the nodes' [`Prepared`] quantities in
+    /// `prepared` from now on (see [`IndexedSelector::with_prepared`]; for
+    /// a selector built with another bucket size). Refuses a slice shorter
+    /// than the index's ids, and a selector that already indexes nodes
+    /// (their entries would be missing).
+    pub fn keeping_prepared(mut self, prepared: &'s mut [Prepared]) -> Result<Self, IndexError> {
+        if prepared.len() < self.index.id_capacity() || !self.index.is_empty() {
             return Err(IndexError::BadStorage);
         }
-        let mut sel = Self::new(system, scorer, storage)?;
-        sel.prepared = prepared;
-        Ok(sel)
+        self.prepared = prepared;
+        Ok(self)
     }
 
     /// The index (for its metric queries, e.g. SST's neighbourhoods).

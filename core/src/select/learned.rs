@@ -102,7 +102,8 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
 
     /// Features from the prepared quantities ([`Featurize::features_prepared`]),
     /// the network on chunks of up to 16 candidates, each prediction clamped to
-    /// [`System::time_lower_bound_prepared`](crate::system::System::time_lower_bound_prepared).
+    /// [`System::time_lower_bound_prepared`](crate::system::System::time_lower_bound_prepared)
+    /// (computed for the chunk at once, [`System::time_lower_bounds_prepared`](crate::system::System::time_lower_bounds_prepared)).
     fn score_prepared(
         &mut self,
         system: &S,
@@ -132,8 +133,16 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
             } else {
                 os.fill(0.0);
             }
-            for ((o, x), p) in os.iter_mut().zip(xs).zip(ps) {
-                *o = o.max(system.time_lower_bound_prepared(x, p, &to.state, &to.prepared));
+            let mut lb = [0.0f32; CHUNK];
+            system.time_lower_bounds_prepared(
+                &xs[..n],
+                &ps[..n],
+                &to.state,
+                &to.prepared,
+                &mut lb[..n],
+            );
+            for (o, l) in os.iter_mut().zip(&lb) {
+                *o = o.max(*l);
             }
         }
     }

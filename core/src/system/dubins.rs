@@ -591,23 +591,24 @@ fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
 /// those from its corners.
 fn direction_arc(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> (f32, f32) {
     // Reference: the direction from the rectangle's nearest point.
-    let nx = b[0].clamp(lo[0], hi[0]);
-    let ny = b[1].clamp(lo[1], hi[1]);
-    let reference = atan2_approx(b[1] - ny, b[0] - nx);
-    let mut min = 0.0f32;
-    let mut max = 0.0f32;
-    for (cx, cy) in [
-        (lo[0], lo[1]),
-        (hi[0], lo[1]),
-        (lo[0], hi[1]),
-        (hi[0], hi[1]),
-    ] {
-        let off = angle_diff(atan2_approx(b[1] - cy, b[0] - cx), reference);
-        min = min.min(off);
-        max = max.max(off);
-    }
+    let rx = b[0] - b[0].clamp(lo[0], hi[0]);
+    let ry = b[1] - b[1].clamp(lo[1], hi[1]);
+    let reference = atan2_approx(ry, rx);
+    // The corners' directions relative to it, all four in one arctangent
+    // of (cross, dot) with the reference vector: within (−π, π) as the
+    // directions span less than π, so no wrapping is needed.
+    let vx = F32x4::from_array([b[0] - lo[0], b[0] - hi[0], b[0] - lo[0], b[0] - hi[0]]);
+    let vy = F32x4::from_array([b[1] - lo[1], b[1] - lo[1], b[1] - hi[1], b[1] - hi[1]]);
+    let (rxv, ryv) = (F32x4::splat(rx), F32x4::splat(ry));
+    let off = atan2_lanes(rxv * vy - ryv * vx, rxv * vx + ryv * vy).to_array();
+    let min = off.iter().fold(0.0f32, |m, &o| m.min(o));
+    let max = off.iter().fold(0.0f32, |m, &o| m.max(o));
     let mid = reference + 0.5 * (min + max);
-    (mid, 0.5 * (max - min) + ANGLE_SLACK + ATAN2_APPROX_ERROR)
+    // The reference and each offset err by up to the approximation's error.
+    (
+        mid,
+        0.5 * (max - min) + ANGLE_SLACK + 2.0 * ATAN2_APPROX_ERROR,
+    )
 }
 
 #[cfg(test)]
