@@ -89,6 +89,7 @@
 //! seed whatever the number of threads.
 
 pub mod planner_labels;
+pub mod search;
 
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};

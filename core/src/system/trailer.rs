@@ -310,10 +310,26 @@ impl Trailer {
 
     /// `ẋ = f(x, u)`.
     pub fn derivative(&self, x: &[f32; 4], u: &[f32; 2]) -> [f32; 4] {
+        self.derivative_at_rate(x, u, self.yaw_rate(u))
+    }
+
+    /// `ẋ = f(x, u)` with the tractor's turn rate `w1 = yaw_rate(u)`
+    /// computed by the caller, once per control: the same bits as
+    /// [`Trailer::derivative`]. The hitch-offset term `a·w1·cos φ` is left
+    /// out when it is a zero that cannot change the difference: `a = 0`,
+    /// `w1` finite (so the term is ±0) and `y = u·sin φ` a non-zero number
+    /// (so `y − (±0) = y` exactly).
+    #[inline]
+    fn derivative_at_rate(&self, x: &[f32; 4], u: &[f32; 2], w1: f32) -> [f32; 4] {
         let p = &self.params;
-        let w1 = self.yaw_rate(u);
         let phi = x[2] - x[3];
-        let w2 = (u[0] * sin(phi) - p.hitch_offset * w1 * cos(phi)) / p.trailer_wheelbase;
+        let a = p.hitch_offset;
+        let y = u[0] * sin(phi);
+        let w2 = if a == 0.0 && w1.is_finite() && y != 0.0 {
+            y / p.trailer_wheelbase
+        } else {
+            (y - a * w1 * cos(phi)) / p.trailer_wheelbase
+        };
         [u[0] * cos(x[2]), u[0] * sin(x[2]), w1, w2]
     }
 
@@ -390,9 +406,10 @@ impl System for Trailer {
             return *x;
         }
         let (n, h) = self.substeps(dt);
+        let w1 = self.yaw_rate(u);
         let mut s = *x;
         for _ in 0..n {
-            s = rk4(&s, h, |y| self.derivative(y, u));
+            s = rk4(&s, h, |y| self.derivative_at_rate(y, u, w1));
         }
         s[2] = wrap_angle(s[2]);
         s[3] = wrap_angle(s[3]);
@@ -448,9 +465,10 @@ impl System for Trailer {
         if n == 1 {
             return false;
         }
+        let w1 = self.yaw_rate(u);
         let mut s = *a;
         for _ in 0..n {
-            let next = rk4(&s, h, |y| self.derivative(y, u));
+            let next = rk4(&s, h, |y| self.derivative_at_rate(y, u, w1));
             if !self.piece_valid(world, &s, &next, u, h) {
                 return false;
             }

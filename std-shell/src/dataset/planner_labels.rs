@@ -1,34 +1,50 @@
-//! Labels for systems without a closed-form minimum time: the cost-to-come
-//! of long obstacle-free planning runs.
+//! Labels for systems without a closed-form minimum time.
 //!
-//! The procedure, generic over any [`System`](l4kde_core::system::System) that is [`Labeled`] and any
-//! core [`Planner`] with any [`NodeSelector`]:
+//! Two procedures, both generic over the system:
 //!
-//! 1. for each of `starts` start states, build an obstacle-free problem
-//!    whose goal cannot be reached (so the run grows its tree for the whole
-//!    iteration budget) – the caller's `make` closure decides the world, the
-//!    start and the system parameters;
-//! 2. run the planner for `iterations` iterations;
-//! 3. every tree node yields the pair `(root, node, cost-to-come)`, and
-//!    optionally `(ancestor, node, cost difference)` for its nearest
-//!    ancestors ([`TreePairs`]).
+//! * **Search labels** ([`search_labels`], `l4kde dataset --labels
+//!   planner`, the default for the trailer and the pendulum): from each of
+//!   many root states, an obstacle-free uniform-cost search over the
+//!   system's extreme controls on a fine state lattice
+//!   ([`super::search::uniform_cost_search`]) at a few scales; every
+//!   representative it claims is reached by a real trajectory whose
+//!   duration is its label, and the search makes that duration the
+//!   cheapest found for its cell. Labels are drawn from the
+//!   representatives log-uniformly in cost, some of them paired with an
+//!   ancestor on their own path instead of the root (a sub-path of a
+//!   shortest path is a shortest path). On the Dubins car, where the exact
+//!   cost is known, they are within a few per cent of it
+//!   ([`dubins_label_quality`]; `weights/README.md` has the numbers).
+//! * **Tree labels** ([`planner_labels()`], `--labels tree`): the
+//!   cost-to-come of the nodes of long obstacle-free planning runs, the
+//!   earlier procedure, kept for comparison:
 //!
-//! A tree path is a feasible trajectory, so every label is an **upper
-//! bound** on the true minimum time; how far above it is depends on the
-//! planner. A non-optimising planner such as RRT labels each node with the
-//! duration of whatever path happened to reach it first (for the car,
-//! random speeds alone make that about twice the optimum); an asymptotically
-//! optimal planner (AO-RRT, SST*) run long enough drives the labels toward
-//! the optimum and should be used when available. [`dubins_label_quality`]
-//! measures the gap on the Dubins car, where exact labels exist.
+//!   1. for each of `starts` start states, build an obstacle-free problem
+//!      whose goal cannot be reached (so the run grows its tree for the
+//!      whole iteration budget) – the caller's `make` closure decides the
+//!      world, the start and the system parameters;
+//!   2. run the planner for `iterations` iterations;
+//!   3. every tree node yields the pair `(root, node, cost-to-come)`, and
+//!      optionally `(ancestor, node, cost difference)` for its nearest
+//!      ancestors ([`TreePairs`]).
 //!
-//! Starts are processed in parallel, each with its own generator seeded from
-//! `(seed, start index)`, and concatenated in order: deterministic for a seed.
+//! Either way every label is the duration of a feasible trajectory, an
+//! **upper bound** on the true minimum time; how far above it is depends
+//! on the procedure. A non-optimising planner such as RRT labels each node
+//! with the duration of whatever path happened to reach it first (for the
+//! car about 3× the optimum); SST\* run long improves that (1.4× after
+//! 200 000 iterations), the lattice search reaches a few per cent for a
+//! fraction of the work.
+//!
+//! Roots (starts) are processed in parallel, each with its own generator
+//! seeded from `(seed, root index)`, and concatenated in order:
+//! deterministic for a seed.
 
+use super::search::{uniform_cost_search, Reached, SearchOptions};
 use super::{chunk_rng, dubins_cost, rows_of, tree_pairs, Labeled, Table, TreePairs};
 use indicatif::ProgressBar;
 use l4kde_core::plan::{IterationLimit, Planner};
-use l4kde_core::problem::Problem;
+use l4kde_core::problem::{GoalCheck, Problem, Propagation};
 use l4kde_core::rng::Rng;
 use l4kde_core::select::NodeSelector;
 use l4kde_core::system::dubins::{DubinsCar, DubinsParams};
@@ -119,6 +135,490 @@ where
         table.data.extend_from_slice(&p?.data);
     }
     Ok(table)
+}
+
+/// One scale of the lattice search of [`search_labels`]: its
+/// propagation, cell sizes and cost range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchScale {
+    /// Integration step of the propagation, s.
+    pub step: f32,
+    /// Integration steps each control is held (one primitive).
+    pub hold_steps: u16,
+    /// Cell size per state coordinate (rad for angles).
+    pub resolution: Vec<f32>,
+    /// The scale labels costs from the previous scale's `max_cost` (the
+    /// first: [`SearchLabelOptions::min_cost`]) up to this, in s.
+    pub max_cost: f32,
+    /// Most representatives of one search.
+    pub max_states: usize,
+}
+
+/// A system whose labels the lattice search can make: the controls it
+/// expands with and its scales.
+pub trait SearchLabeled: Labeled + Copy
+where
+    Self::Goal: GoalCheck<Self>,
+{
+    /// The controls every state is expanded with (for a time-optimal
+    /// problem, the extreme ones: full speed, a few steering angles; every
+    /// corner of the torque box).
+    fn search_controls(&self) -> Vec<Self::Control>;
+
+    /// The scales, finest first, with increasing `max_cost`.
+    fn search_scales(&self) -> Vec<SearchScale>;
+}
+
+/// Options of [`search_labels`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SearchLabelOptions {
+    /// Number of roots (one search per scale each).
+    pub roots: usize,
+    /// Labels drawn per root.
+    pub per_root: usize,
+    /// Share of the labels whose start is a random ancestor of the labelled
+    /// state on its own search path instead of the root.
+    pub ancestor_share: f32,
+    /// Share of the labels drawn uniformly over a scale's representatives
+    /// (the rest are drawn log-uniformly in cost).
+    pub uniform_share: f32,
+    /// Smallest cost labelled, s.
+    pub min_cost: f32,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for SearchLabelOptions {
+    /// 2 000 labels per root, a quarter of them from ancestors, a fifth
+    /// drawn uniformly, costs from 0.05 s.
+    fn default() -> Self {
+        SearchLabelOptions {
+            roots: 100,
+            per_root: 2_000,
+            ancestor_share: 0.25,
+            uniform_share: 0.2,
+            min_cost: 0.05,
+            seed: 1,
+        }
+    }
+}
+
+/// Log-cost bins per scale of [`search_labels`].
+const BINS_PER_SCALE: usize = 8;
+
+/// Near-optimal labels from lattice searches (see the module docs).
+///
+/// `make(i, rng)` builds root `i`'s problem: its system (parameters), its
+/// start (the root) and an obstacle-free world large enough that its
+/// bounds never bind (the propagation is replaced by each scale's). Of
+/// every root, [`SearchLabelOptions::per_root`] labels are drawn, shared
+/// between the scales in proportion to the logarithmic width of their
+/// cost ranges; within a scale, a label is a representative drawn
+/// log-uniformly in cost (or, with probability `uniform_share`, uniformly),
+/// each at most once, paired with the root or, with probability
+/// `ancestor_share`, with a uniformly drawn proper ancestor of it on its
+/// own search path (label: the cost difference).
+pub fn search_labels<'w, S, F>(
+    opts: &SearchLabelOptions,
+    make: F,
+    progress: &ProgressBar,
+) -> anyhow::Result<Table>
+where
+    S: SearchLabeled + Sync,
+    S::Goal: GoalCheck<S>,
+    S::State: Send + Sync,
+    S::Control: Send + Sync,
+    F: Fn(usize, &mut Rng) -> anyhow::Result<Problem<'w, S>> + Sync,
+{
+    if !(opts.min_cost.is_finite() && opts.min_cost > 0.0) {
+        anyhow::bail!("the smallest labelled cost must be positive");
+    }
+    let parts: Vec<anyhow::Result<Table>> = (0..opts.roots)
+        .into_par_iter()
+        .map(|i| {
+            let mut rng = chunk_rng(opts.seed, i as u64);
+            let problem = make(i, &mut rng)?;
+            let t = root_labels(opts, &problem, &mut rng)?;
+            progress.inc(1);
+            Ok(t)
+        })
+        .collect();
+    let mut table = Table::for_system::<S>();
+    for p in parts {
+        table.data.extend_from_slice(&p?.data);
+    }
+    Ok(table)
+}
+
+/// Splits `total` into parts proportional to `weights` (largest remainders).
+fn apportion(total: usize, weights: &[f64]) -> Vec<usize> {
+    let sum: f64 = weights.iter().sum();
+    if weights.is_empty() || !(sum > 0.0) {
+        return vec![0; weights.len()];
+    }
+    let exact: Vec<f64> = weights.iter().map(|w| total as f64 * w / sum).collect();
+    let mut parts: Vec<usize> = exact.iter().map(|e| e.floor() as usize).collect();
+    let mut order: Vec<usize> = (0..weights.len()).collect();
+    order.sort_by(|&a, &b| (exact[b] - exact[b].floor()).total_cmp(&(exact[a] - exact[a].floor())));
+    let short = total - parts.iter().sum::<usize>();
+    for &k in order.iter().take(short) {
+        parts[k] += 1;
+    }
+    parts
+}
+
+/// The labels of one root (see [`search_labels`]).
+fn root_labels<S>(
+    opts: &SearchLabelOptions,
+    problem: &Problem<'_, S>,
+    rng: &mut Rng,
+) -> anyhow::Result<Table>
+where
+    S: SearchLabeled,
+    S::Goal: GoalCheck<S>,
+{
+    let sys = problem.system();
+    let controls = sys.search_controls();
+    let scales = sys.search_scales();
+    let mut ranges = Vec::with_capacity(scales.len());
+    let mut lo = opts.min_cost;
+    for sc in &scales {
+        if !(sc.max_cost > lo) {
+            anyhow::bail!("search scales need increasing costs above the smallest label");
+        }
+        ranges.push((lo, sc.max_cost));
+        lo = sc.max_cost;
+    }
+    let widths: Vec<f64> = ranges
+        .iter()
+        .map(|&(a, b)| f64::from(b / a).ln())
+        .collect();
+    let counts = apportion(opts.per_root, &widths);
+    let mut pairs = Vec::with_capacity(opts.per_root);
+    for ((sc, &(lo, hi)), &n) in scales.iter().zip(&ranges).zip(&counts) {
+        let p = Problem::new(
+            *sys,
+            *problem.world(),
+            *problem.start(),
+            *problem.goal(),
+            Propagation {
+                step: sc.step,
+                min_steps: 1,
+                max_steps: sc.hold_steps.max(1),
+            },
+        )
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let t0 = std::time::Instant::now();
+        let reached = uniform_cost_search(
+            &p,
+            &controls,
+            &SearchOptions {
+                hold_steps: sc.hold_steps.max(1),
+                resolution: sc.resolution.clone(),
+                max_cost: hi,
+                max_states: sc.max_states,
+            },
+        );
+        if std::env::var_os("L4_DEBUG").is_some() {
+            eprintln!("scale up to {hi}: {} states in {:.2} s", reached.len(), t0.elapsed().as_secs_f64());
+        }
+        draw_labels(opts, &reached, (lo, hi), n, rng, &mut pairs);
+    }
+    let mut t = Table::for_system::<S>();
+    rows_of(sys, &pairs, &mut t);
+    Ok(t)
+}
+
+/// Draws `n` labels of `reached` with costs in `(lo, hi]` into `pairs`.
+fn draw_labels<X: Copy>(
+    opts: &SearchLabelOptions,
+    reached: &[Reached<X>],
+    (lo, hi): (f32, f32),
+    n: usize,
+    rng: &mut Rng,
+    pairs: &mut Vec<(X, X, f32)>,
+) {
+    let Some(root) = reached.first() else {
+        return;
+    };
+    let (llo, lhi) = (lo.ln(), hi.ln());
+    let bin_of = |c: f32| {
+        let b = ((c.ln() - llo) / (lhi - llo) * BINS_PER_SCALE as f32).floor();
+        (b.max(0.0) as usize).min(BINS_PER_SCALE - 1)
+    };
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); BINS_PER_SCALE];
+    let mut all = Vec::new();
+    for (i, r) in reached.iter().enumerate() {
+        if r.cost > lo && r.cost <= hi {
+            bins[bin_of(r.cost)].push(i as u32);
+            all.push(i as u32);
+        }
+    }
+    // Fisher–Yates with the root's generator: each bin is drawn from its end.
+    let shuffle = |v: &mut Vec<u32>, rng: &mut Rng| {
+        for i in (1..v.len()).rev() {
+            let j = rng.below(i as u32 + 1) as usize;
+            v.swap(i, j);
+        }
+    };
+    for b in &mut bins {
+        shuffle(b, rng);
+    }
+    shuffle(&mut all, rng);
+    let mut used = vec![false; reached.len()];
+    let mut left = all.len();
+    for _ in 0..n {
+        if left == 0 {
+            break;
+        }
+        let pick = if rng.chance(opts.uniform_share) {
+            loop {
+                match all.pop() {
+                    Some(i) if used[i as usize] => continue,
+                    other => break other,
+                }
+            }
+        } else {
+            let want = bin_of((llo + (lhi - llo) * rng.unit()).exp());
+            // The wanted bin, else the nearest one that still has a state.
+            let mut found = None;
+            'search: for d in 0..BINS_PER_SCALE {
+                for b in [want.wrapping_sub(d), want + d] {
+                    let Some(bin) = bins.get_mut(b) else {
+                        continue;
+                    };
+                    while let Some(i) = bin.pop() {
+                        if !used[i as usize] {
+                            found = Some(i);
+                            break 'search;
+                        }
+                    }
+                }
+            }
+            found
+        };
+        let Some(i) = pick else {
+            continue;
+        };
+        used[i as usize] = true;
+        left -= 1;
+        let x = &reached[i as usize];
+        // The proper ancestors of x, nearest first (the root excluded).
+        let mut start = (root.state, 0.0f32);
+        if rng.chance(opts.ancestor_share) {
+            let mut chain = Vec::new();
+            let mut p = x.parent;
+            while let Some(k) = p {
+                if k == 0 {
+                    break;
+                }
+                let a = &reached[k as usize];
+                chain.push((a.state, a.cost));
+                p = a.parent;
+            }
+            if !chain.is_empty() {
+                start = chain[rng.below(chain.len() as u32) as usize];
+            }
+        }
+        pairs.push((start.0, x.state, x.cost - start.1));
+    }
+}
+
+/// The search scales of the car and the trailer: positions and headings
+/// in cells of 0.05 m and 0.05 rad up to 1.5 s, 0.1 m and 0.1 rad up to 5
+/// s, 0.2 m and 0.15 rad up to `far` s, primitives one integration step
+/// of the cell size (at top speed `v`); `extra` are the further
+/// angular coordinates' cells (the trailer's heading) at each scale.
+fn vehicle_scales(v: f32, far: f32, extra: [f32; 3], max_states: usize) -> Vec<SearchScale> {
+    [(0.05f32, 0.05f32, 1.5f32), (0.1, 0.1, 5.0), (0.2, 0.15, far)]
+        .iter()
+        .zip(extra)
+        .map(|(&(cell, angle, max_cost), e)| {
+            let mut resolution = vec![cell, cell, angle];
+            if e > 0.0 {
+                resolution.push(e);
+            }
+            SearchScale {
+                step: cell / v,
+                hold_steps: 1,
+                resolution,
+                max_cost,
+                max_states,
+            }
+        })
+        .collect()
+}
+
+/// Steering angles of the vehicles' search: `n` equally spaced in `[-s, s]`.
+fn steering_levels(s: f32, n: usize) -> impl Iterator<Item = f32> {
+    (0..n).map(move |k| -s + 2.0 * s * k as f32 / (n - 1).max(1) as f32)
+}
+
+/// Largest cost the car's and the trailer's searches label, s at 1 m/s.
+pub const VEHICLE_MAX_COST: f32 = 20.0;
+
+impl SearchLabeled for DubinsCar {
+    /// Top speed with seven steering angles from full left to full right.
+    fn search_controls(&self) -> Vec<[f32; 2]> {
+        let v = self.params().speed_max;
+        steering_levels(self.max_steer(), 7).map(|s| [v, s]).collect()
+    }
+
+    fn search_scales(&self) -> Vec<SearchScale> {
+        vehicle_scales(
+            self.params().speed_max,
+            VEHICLE_MAX_COST / self.params().speed_max,
+            [0.0; 3],
+            3_000_000,
+        )
+    }
+}
+
+impl SearchLabeled for Trailer {
+    /// Top speed with seven steering angles from full left to full right.
+    fn search_controls(&self) -> Vec<[f32; 2]> {
+        let v = self.params().speed_max;
+        steering_levels(self.max_steer(), 7).map(|s| [v, s]).collect()
+    }
+
+    /// The car's scales, with the trailer's heading in cells of 0.1, 0.15
+    /// and 0.2 rad.
+    fn search_scales(&self) -> Vec<SearchScale> {
+        vehicle_scales(
+            self.params().speed_max,
+            VEHICLE_MAX_COST / self.params().speed_max,
+            [0.1, 0.15, 0.2],
+            6_000_000,
+        )
+    }
+}
+
+impl SearchLabeled for DoublePendulum {
+    /// Every corner of the torque box and the zero torque of each joint.
+    fn search_controls(&self) -> Vec<[f32; 2]> {
+        let (t1, t2) = (self.params().torque1_max, self.params().torque2_max);
+        let mut v = Vec::with_capacity(9);
+        for a in [-t1, 0.0, t1] {
+            for b in [-t2, 0.0, t2] {
+                v.push([a, b]);
+            }
+        }
+        v
+    }
+
+    /// Angles in cells of 0.04 / 0.08 / 0.16 rad and rates of 0.16 / 0.32
+    /// / 0.64 rad/s, primitives of 0.02 / 0.04 / 0.08 s, up to 0.4, 1.2
+    /// and 4 s.
+    fn search_scales(&self) -> Vec<SearchScale> {
+        [(0.04f32, 0.16f32, 0.02f32, 0.4f32), (0.08, 0.32, 0.04, 1.2), (0.16, 0.64, 0.08, 4.0)]
+            .iter()
+            .map(|&(a, w, dt, max_cost)| SearchScale {
+                step: dt,
+                hold_steps: 1,
+                resolution: vec![a, w, a, w],
+                max_cost,
+                max_states: 3_000_000,
+            })
+            .collect()
+    }
+}
+
+/// Half width of the margin around the label box that the vehicles'
+/// search worlds add, m per m/s of top speed: beyond the farthest cost
+/// labelled, so that the world's bounds never bind.
+const VEHICLE_MARGIN: f32 = VEHICLE_MAX_COST + 5.0;
+
+/// The car's root for [`search_labels`]: Ω drawn from `turn_rates`, the
+/// start uniform in `[0, extent]²` with a uniform heading, in an
+/// obstacle-free world that extends [`VEHICLE_MAX_COST`] (times the top
+/// speed) and more beyond the box on every side.
+pub fn dubins_search_problem(
+    turn_rates: &[f32],
+    extent: f32,
+    rng: &mut Rng,
+) -> anyhow::Result<Problem<'static, DubinsCar>> {
+    let w = *turn_rates
+        .get(rng.below(turn_rates.len() as u32) as usize)
+        .ok_or_else(|| anyhow::anyhow!("no turn rates"))?;
+    let car = DubinsCar::new(DubinsParams {
+        turn_rate: w,
+        ..DubinsParams::default()
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let m = VEHICLE_MARGIN * car.params().speed_max;
+    let world = World::new([-m, -m], [extent + m, extent + m], &[])
+        .map_err(|(_, e)| anyhow::anyhow!("{e}"))?;
+    let start = [
+        rng.range(0.0, extent),
+        rng.range(0.0, extent),
+        rng.range(-std::f32::consts::PI, std::f32::consts::PI),
+    ];
+    let goal = PositionGoal::disc([-m + 0.01, -m + 0.01], 0.001);
+    Problem::new(car, world, start, goal, Default::default()).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// The trailer's root for [`search_labels`]: Ω drawn from `turn_rates`
+/// (the other parameters [`TrailerParams::default`]'s), the tractor's
+/// rear axle uniform in `[0, extent]²`, its heading uniform, the hitch
+/// angle uniform within 90 % of the jackknife limit, in an obstacle-free
+/// world with the margin of [`dubins_search_problem`].
+pub fn trailer_search_problem(
+    turn_rates: &[f32],
+    extent: f32,
+    rng: &mut Rng,
+) -> anyhow::Result<Problem<'static, Trailer>> {
+    let w = *turn_rates
+        .get(rng.below(turn_rates.len() as u32) as usize)
+        .ok_or_else(|| anyhow::anyhow!("no turn rates"))?;
+    let params = TrailerParams {
+        turn_rate: w,
+        ..TrailerParams::default()
+    };
+    let t = Trailer::new(params).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let m = VEHICLE_MARGIN * params.speed_max;
+    let world = World::new([-m, -m], [extent + m, extent + m], &[])
+        .map_err(|(_, e)| anyhow::anyhow!("{e}"))?;
+    let th = rng.range(-std::f32::consts::PI, std::f32::consts::PI);
+    let h = 0.9 * params.jackknife_limit;
+    let start = [
+        rng.range(0.0, extent),
+        rng.range(0.0, extent),
+        th,
+        l4kde_core::math::wrap_angle(th - rng.range(-h, h)),
+    ];
+    let goal = PositionGoal::disc([-m + 0.01, -m + 0.01], 0.001);
+    Problem::new(t, world, start, goal, Default::default()).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// The pendulum's root for [`search_labels`]: [`pendulum_label_params`]
+/// with `torque1_max` and `torque2_max` drawn from the two lists, the
+/// start uniform over the state space, and the unreachable goal of
+/// [`pendulum_label_problem`].
+pub fn pendulum_search_problem(
+    torques1: &[f32],
+    torques2: &[f32],
+    rng: &mut Rng,
+) -> anyhow::Result<Problem<'static, DoublePendulum>> {
+    let pick = |v: &[f32], rng: &mut Rng| {
+        v.get(rng.below(v.len() as u32) as usize)
+            .copied()
+            .ok_or_else(|| anyhow::anyhow!("no torque bounds"))
+    };
+    let (t1, t2) = (pick(torques1, rng)?, pick(torques2, rng)?);
+    let params = PendulumParams {
+        torque1_max: t1,
+        torque2_max: t2,
+        ..pendulum_label_params()
+    };
+    let arm = DoublePendulum::new(params).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let h = PENDULUM_LABEL_HALF_EXTENT;
+    let world = World::new([-h, -h], [h, h], &[]).map_err(|(_, e)| anyhow::anyhow!("{e}"))?;
+    let start = arm.sample_state(&world, rng);
+    let goal = PendulumGoal {
+        tip_height: params.pivot[1] + arm.reach() * (1.0 - 1e-6),
+    };
+    Problem::new(arm, world, start, goal, DoublePendulum::default_propagation())
+        .map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// An obstacle-free Dubins labelling problem in the box `[0, extent]²`: the
