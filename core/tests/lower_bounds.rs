@@ -7,6 +7,8 @@ use l4kde_core::math::wrap_angle;
 use l4kde_core::prelude::*;
 use l4kde_core::select::exact::dubins_length;
 
+mod common;
+
 fn random_pose(rng: &mut Rng, span: f32) -> [f32; 3] {
     [
         rng.range(-span, span),
@@ -219,4 +221,183 @@ fn pose_to_point_relaxation_is_the_free_heading_optimum() {
         );
         assert!(relax >= best - 0.02 * rho, "{p:?}: {relax} ≪ {best}");
     }
+}
+
+/// A random trailer state: tractor pose in `[-span, span]²`, any heading,
+/// hitch angle within the jackknife limit.
+fn random_rig(rng: &mut Rng, span: f32, t: &Trailer) -> [f32; 4] {
+    let th = rng.range(-3.5, 3.5);
+    let lim = t.params().jackknife_limit;
+    [
+        rng.range(-span, span),
+        rng.range(-span, span),
+        th,
+        wrap_angle(th - rng.range(-lim, lim)),
+    ]
+}
+
+fn rigs() -> Vec<Trailer> {
+    [
+        (0.5, 0.0, 1.0),
+        (0.3, 0.0, 2.0),
+        (1.0, -0.4, 1.0),
+        (0.5, 0.3, 0.7),
+    ]
+    .iter()
+    .map(|&(turn_rate, hitch_offset, speed_max)| {
+        Trailer::new(TrailerParams {
+            turn_rate,
+            hitch_offset,
+            speed_max,
+            ..TrailerParams::default()
+        })
+        .unwrap()
+    })
+    .collect()
+}
+
+/// The bound before the tractor's Dubins time: distance, tractor heading
+/// and trailer heading, each over its largest rate.
+fn old_trailer_bound(t: &Trailer, a: &[f32; 4], b: &[f32; 4]) -> f32 {
+    let p = t.params();
+    let v = p.speed_max;
+    let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt() / v;
+    let h1 = l4kde_core::math::angle_diff(b[2], a[2]).abs() / (p.turn_rate * v);
+    let rate2 = v * (1.0 + p.hitch_offset.abs() * p.turn_rate) / p.trailer_wheelbase;
+    let h2 = l4kde_core::math::angle_diff(b[3], a[3]).abs() / rate2;
+    d.max(h1).max(h2)
+}
+
+#[test]
+fn trailer_bound_is_the_tractors_dubins_time_at_most() {
+    // Never above the exact Dubins time of the tractor's poses (the
+    // tractor is a forward-only car with the rig's Ω and top speed) unless
+    // the trailer's own heading term decides, and at least the old
+    // distance/heading bound up to its slack.
+    let mut rng = Rng::seed(31);
+    for t in rigs() {
+        let p = *t.params();
+        let rho = 1.0 / p.turn_rate;
+        let rate2 = p.speed_max * (1.0 + p.hitch_offset.abs() * p.turn_rate) / p.trailer_wheelbase;
+        for i in 0..40_000 {
+            let span = [0.3, 1.0, 3.0, 10.0][i % 4] * rho;
+            let a = random_rig(&mut rng, span, &t);
+            let b = random_rig(&mut rng, span, &t);
+            let lb = t.time_lower_bound(&a, &b);
+            let tractor =
+                dubins_length(&[a[0], a[1], a[2]], &[b[0], b[1], b[2]], rho) / p.speed_max;
+            let trailer = l4kde_core::math::angle_diff(b[3], a[3]).abs() / rate2;
+            assert!(lb >= 0.0 && lb.is_finite());
+            assert!(
+                lb <= tractor.max(trailer) * (1.0 + 1e-5) + 1e-5,
+                "{p:?}: bound {lb} > tractor {tractor} / trailer {trailer}: {a:?} → {b:?}"
+            );
+            let old = old_trailer_bound(&t, &a, &b);
+            assert!(lb >= old * (1.0 - 2e-4) - 1e-4, "{lb} < old {old}");
+        }
+    }
+    // A goal straight behind the tractor is half a turning circle away.
+    let t = Trailer::default();
+    let lb = t.time_lower_bound(&[0.0, 0.0, 0.0, 0.0], &[-1.0, 0.0, 0.0, 0.0]);
+    assert!(lb >= 2.0 * core::f32::consts::PI * 0.999, "{lb}");
+    let nan = t.time_lower_bound(&[f32::NAN, 0.0, 0.0, 0.0], &[1.0, 0.0, 0.0, 0.0]);
+    assert!(!nan.is_nan());
+}
+
+#[test]
+fn batched_trailer_bounds_equal_single_ones_bit_for_bit() {
+    let mut rng = Rng::seed(37);
+    let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::MAX, f32::INFINITY, f32::NAN];
+    for t in rigs() {
+        for round in 0..2000 {
+            let n = 1 + round % 23;
+            let span = [0.01, 1.0, 10.0, 1e4][round % 4];
+            let to = random_rig(&mut rng, span, &t);
+            let mut from: Vec<[f32; 4]> = (0..n).map(|_| random_rig(&mut rng, span, &t)).collect();
+            if round % 5 == 0 {
+                from[0] = to;
+                let k = rng.below(n as u32) as usize;
+                from[k][rng.below(4) as usize] = specials[rng.below(7) as usize];
+            }
+            let pf: Vec<_> = from.iter().map(|x| t.prepare(x)).collect();
+            let pt = t.prepare(&to);
+            let mut out = vec![f32::NAN; n];
+            t.time_lower_bounds_prepared(&from, &pf, &to, &pt, &mut out);
+            for ((x, p), o) in from.iter().zip(&pf).zip(&out) {
+                let single = t.time_lower_bound_prepared(x, p, &to, &pt);
+                assert_eq!(o.to_bits(), single.to_bits(), "{x:?} → {to:?}");
+                assert_eq!(single.to_bits(), t.time_lower_bound(x, &to).to_bits());
+            }
+        }
+    }
+}
+
+/// Every node of obstacle-free trailer runs of three planners: its
+/// cost-to-come is at least the bound from the root, and its cost
+/// difference to each of its ancestors at least the bound from that
+/// ancestor (every tree path is a real trajectory).
+#[test]
+fn trailer_bound_never_exceeds_the_cost_of_a_planned_motion() {
+    let mut worst = f32::INFINITY;
+    let (mut sum_new, mut sum_old, mut n) = (0.0f64, 0.0f64, 0u64);
+    for (k, t) in rigs().into_iter().enumerate() {
+        let world = World::new([-60.0, -60.0], [60.0, 60.0], &[]).unwrap();
+        let goal = PositionGoal::disc([59.9, 59.9], 1e-3);
+        let problem = Problem::new(
+            t,
+            world,
+            [0.0, 0.0, 0.7, 0.5],
+            goal,
+            Trailer::default_propagation(),
+        )
+        .unwrap();
+        for (j, kind) in [
+            common::Kind::Rrt,
+            common::Kind::AoRrt,
+            common::Kind::SstStar,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut slots = vec![Node::EMPTY; 2500];
+            let mut tree = Tree::new(&mut slots);
+            let mut storage = common::Storage::new(2500);
+            common::run(
+                kind,
+                &problem,
+                &mut tree,
+                &mut storage,
+                (10 * k + j) as u64,
+                &mut IterationLimit(2000),
+            );
+            for (_, node) in tree.iter() {
+                let mut anc = node.parent();
+                while let Some(a) = anc {
+                    let an = tree.get(a).unwrap();
+                    let cost = node.cost - an.cost;
+                    let lb = t.time_lower_bound(&an.state, &node.state);
+                    assert!(
+                        lb <= cost + 1e-4,
+                        "{kind:?}: bound {lb} > cost {cost}: {:?} → {:?}",
+                        an.state,
+                        node.state
+                    );
+                    if an.parent().is_none() && cost > 0.0 {
+                        worst = worst.min(cost - lb);
+                        sum_new += f64::from(lb / cost);
+                        sum_old += f64::from(old_trailer_bound(&t, &an.state, &node.state) / cost);
+                        n += 1;
+                    }
+                    anc = an.parent();
+                }
+            }
+        }
+    }
+    let (new, old) = (sum_new / n as f64, sum_old / n as f64);
+    eprintln!("trailer root bound / cost-to-come over {n} nodes: old {old:.3}, new {new:.3}; least slack {worst}");
+    assert!(n > 10_000);
+    assert!(
+        new > old,
+        "the tractor's Dubins bound is tighter: {old} → {new}"
+    );
 }

@@ -328,35 +328,48 @@ impl System for DubinsCar {
     /// arctangent approximation's error, and the result `2⁻¹⁸`, so that
     /// neither approximation nor float rounding can break that.
     fn time_lower_bound_box(&self, lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> f32 {
-        let dx = (lo[0] - b[0]).max(b[0] - hi[0]).max(0.0);
-        let dy = (lo[1] - b[1]).max(b[1] - hi[1]).max(0.0);
-        let d = crate::math::sqrt(crate::math::norm2_sq([dx, dy]));
-        let rho = 1.0 / self.params.turn_rate;
-        // Heading interval of the box as centre ± half-width.
-        let (h_mid, h_half) = (0.5 * (lo[2] + hi[2]), 0.5 * (hi[2] - lo[2]));
-        let slack = |x: f32| (x - ANGLE_SLACK).max(0.0);
-        // A point's bound takes up to 2·ATAN2_APPROX_ERROR off its heading
-        // difference (approximation and margin): the cell's loses as much.
-        let turn = slack(angle_diff(b[2], h_mid).abs() - h_half - 2.0 * ATAN2_APPROX_ERROR);
-        let (alpha, beta) = if dx > 0.0 || dy > 0.0 {
-            let (p_mid, p_half) = direction_arc(lo, hi, b);
-            // A point's bound may take up to 2·ATAN2_APPROX_ERROR off its
-            // true angles (its own approximation, less its margin), so the
-            // cell's angles lose that much more: the cell's bound stays
-            // below the bound of every pose inside it.
-            let margin = p_half + 2.0 * ATAN2_APPROX_ERROR;
-            let gap = |c: f32, half: f32| slack(angle_diff(c, p_mid).abs() - half - margin);
-            (gap(h_mid, h_half), gap(b[2], 0.0))
-        } else {
-            (0.0, 0.0)
-        };
-        let t = heading_aware_length(d, turn, alpha, beta, rho) / self.params.speed_max
-            * crate::index::BOX_SLACK;
-        if t.is_nan() {
-            0.0
-        } else {
-            t
-        }
+        box_time_lower_bound(lo, hi, b, self.params.turn_rate, self.params.speed_max)
+    }
+}
+
+/// [`System::time_lower_bound_box`] of a car with turn rate `turn_rate`
+/// and top speed `speed_max` (see [`DubinsCar`]'s implementation): never
+/// above [`DubinsCar`]'s [`System::time_lower_bound`] from a pose in the
+/// box `lo ≤ a ≤ hi` to `b`. The trailer's tractor reuses it.
+pub(crate) fn box_time_lower_bound(
+    lo: &[f32; 3],
+    hi: &[f32; 3],
+    b: &[f32; 3],
+    turn_rate: f32,
+    speed_max: f32,
+) -> f32 {
+    let dx = (lo[0] - b[0]).max(b[0] - hi[0]).max(0.0);
+    let dy = (lo[1] - b[1]).max(b[1] - hi[1]).max(0.0);
+    let d = crate::math::sqrt(crate::math::norm2_sq([dx, dy]));
+    let rho = 1.0 / turn_rate;
+    // Heading interval of the box as centre ± half-width.
+    let (h_mid, h_half) = (0.5 * (lo[2] + hi[2]), 0.5 * (hi[2] - lo[2]));
+    let slack = |x: f32| (x - ANGLE_SLACK).max(0.0);
+    // A point's bound takes up to 2·ATAN2_APPROX_ERROR off its heading
+    // difference (approximation and margin): the cell's loses as much.
+    let turn = slack(angle_diff(b[2], h_mid).abs() - h_half - 2.0 * ATAN2_APPROX_ERROR);
+    let (alpha, beta) = if dx > 0.0 || dy > 0.0 {
+        let (p_mid, p_half) = direction_arc(lo, hi, b);
+        // A point's bound may take up to 2·ATAN2_APPROX_ERROR off its
+        // true angles (its own approximation, less its margin), so the
+        // cell's angles lose that much more: the cell's bound stays
+        // below the bound of every pose inside it.
+        let margin = p_half + 2.0 * ATAN2_APPROX_ERROR;
+        let gap = |c: f32, half: f32| slack(angle_diff(c, p_mid).abs() - half - margin);
+        (gap(h_mid, h_half), gap(b[2], 0.0))
+    } else {
+        (0.0, 0.0)
+    };
+    let t = heading_aware_length(d, turn, alpha, beta, rho) / speed_max * crate::index::BOX_SLACK;
+    if t.is_nan() {
+        0.0
+    } else {
+        t
     }
 }
 
@@ -462,6 +475,19 @@ pub fn length_lower_bound(
     length_lower_bound_lane(b[0] - a[0], b[1] - a[1], pa[0], pa[1], pb[0], pb[1], rho)
 }
 
+/// [`length_lower_bound`] from the offset `(dx, dy)` of `b`'s position
+/// from `a`'s and the prepared cosines and sines of both headings.
+#[inline]
+pub(crate) fn length_lower_bound_offset(
+    dx: f32,
+    dy: f32,
+    pa: &Prepared,
+    pb: &Prepared,
+    rho: f32,
+) -> f32 {
+    length_lower_bound_lane(dx, dy, pa[0], pa[1], pb[0], pb[1], rho)
+}
+
 /// [`length_lower_bound`] of many poses `from[i]` (prepared `pf[i]`) to
 /// one pose `to`, into `out[i]`, for `i` below the shortest slice: the
 /// same bits as one call each, four poses per step through [`F32x4`]
@@ -475,13 +501,31 @@ pub fn length_lower_bounds(
     rho: f32,
     out: &mut [f32],
 ) {
+    length_lower_bounds_of(from, pf, [to[0], to[1]], pt, rho, out, |x| [x[0], x[1]]);
+}
+
+/// [`length_lower_bounds`] of any states whose pose is `(xy(x),
+/// heading)`, the heading's cosine and sine being the first two prepared
+/// quantities (the trailer's tractor): the same bits as
+/// [`length_lower_bound`] of each pose.
+#[inline]
+pub(crate) fn length_lower_bounds_of<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    out: &mut [f32],
+    xy: impl Fn(&X) -> [f32; 2],
+) {
     let (cb, sb) = (F32x4::splat(pt[0]), F32x4::splat(pt[1]));
     for ((xs, ps), os) in from.chunks(4).zip(pf.chunks(4)).zip(out.chunks_mut(4)) {
         let n = xs.len().min(ps.len()).min(os.len());
         let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 4], [0.0f32; 4], [1.0f32; 4], [0.0f32; 4]);
         for k in 0..n {
-            dx[k] = to[0] - xs[k][0];
-            dy[k] = to[1] - xs[k][1];
+            let p = xy(&xs[k]);
+            dx[k] = to[0] - p[0];
+            dy[k] = to[1] - p[1];
             ca[k] = ps[k][0];
             sa[k] = ps[k][1];
         }

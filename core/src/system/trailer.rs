@@ -61,9 +61,37 @@
 //!
 //! The goal is a [`PositionGoal`] on the tractor's reference point, with
 //! an optional tolerance on the tractor's heading `θ1`.
-//! [`System::time_lower_bound`] is the largest of the straight-line
-//! distance over `v_max`, `|Δθ1| / (Ω v_max)` and `|Δθ2| / (v_max (1 + |a| Ω) / L2)`:
-//! the position, the tractor's and the trailer's headings cannot change faster.
+//! [`System::time_lower_bound`] is the larger of two bounds:
+//!
+//! * **the tractor's Dubins time.** The tractor alone obeys
+//!   `ẋ = u_s cos θ1, ẏ = u_s sin θ1, θ̇1 = u_s tan u_φ / L1` whatever the
+//!   trailer does (its equations do not involve `θ2`), with
+//!   `0 < u_s ≤ v_max` and `|tan u_φ| ≤ L1 Ω`, so `|θ̇1| ≤ Ω u_s`: its
+//!   reference point traces a forward path of curvature at most `Ω`, of
+//!   length `∫ u_s dt ≤ v_max T` in time `T`. Such a path from pose
+//!   `(x, y, θ1)` of `a` to that of `b` is at least as long as the Dubins
+//!   path between them, so `T ≥ L_Dubins / v_max`; the jackknife limit,
+//!   the trailer and the obstacles only remove trajectories, which cannot
+//!   make the minimum smaller. The bound is the car's
+//!   ([`dubins::length_lower_bound`](super::dubins::length_lower_bound),
+//!   itself below the Dubins length, with its proofs) on the tractor's
+//!   poses over `v_max`, less a relative `2⁻¹⁶` that covers the
+//!   difference between the exact arcs and the RK4 steps that
+//!   [`System::step`] takes (under a constant control the tractor's RK4
+//!   step is Simpson's rule on the exact arc, relative error
+//!   `(θ̇1 h)⁴ / 2880`, below 10⁻⁹ at the default substep) and the float
+//!   rounding of the integrated positions;
+//! * **the trailer's heading**: `|Δθ2| / (v_max (1 + |a| Ω) / L2)`, as
+//!   `|θ̇2| ≤ v_H / L2` with the hitch speed `v_H ≤ v_max (1 + |a| Ω)`.
+//!
+//! It therefore covers the straight-line distance over `v_max` and the
+//! tractor's heading change over `Ω v_max` (terms of the Dubins bound),
+//! and adds what turning costs: a goal behind the tractor, for example, is
+//! at least `π / Ω` away, not its distance. [`System::time_lower_bound_box`]
+//! is the car's box bound
+//! ([`DubinsCar`](super::dubins::DubinsCar)'s) on the tractor's
+//! coordinates, with the same relative `2⁻¹⁶`, and the trailer's heading
+//! gap to the box.
 //!
 //! [`System::goal_time_lower_bound`] is the larger of the distance from the
 //! tractor's reference point to the goal disc over `v_max`, and, with a
@@ -72,8 +100,8 @@
 //! duration `T` (the reference point moves at most at `v_max`, the heading
 //! turns at most at `Ω v_max`), so the bound is consistent.
 
-use super::dubins::{check, ParamError};
-use super::{angle_gap, interval_gap, rk4, PositionGoal, System};
+use super::dubins::{self, check, ParamError};
+use super::{angle_gap, rk4, PositionGoal, System};
 use crate::math::{angle_diff, cos, sin, sqrt, wrap_angle};
 use crate::problem::Propagation;
 use crate::rng::Rng;
@@ -150,6 +178,10 @@ const MAX_SUBSTEPS: u32 = 4096;
 
 /// Relative safety margin on the derived bounds, covering float rounding.
 const MARGIN: f32 = 1.0 + 1e-4;
+
+/// What the tractor's Dubins bound keeps of itself: `1 − 2⁻¹⁶`, for the
+/// RK4 steps and the rounding of integrated positions (see the module docs).
+const TRACTOR_SLACK: f32 = 1.0 - 1.0 / 65_536.0;
 
 /// The tractor-trailer (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -349,6 +381,26 @@ impl Trailer {
         (n, dt / n as f32)
     }
 
+    /// The largest rate of the trailer's heading, `v_max (1 + |a| Ω) / L2`, rad/s.
+    #[inline]
+    fn trailer_rate(&self) -> f32 {
+        let p = &self.params;
+        p.speed_max * (1.0 + p.hitch_offset.abs() * p.turn_rate) / p.trailer_wheelbase
+    }
+
+    /// The time bound from the tractor's Dubins time `tractor` (before its
+    /// slack) and the trailer's heading change from `a` to `b`.
+    #[inline]
+    fn combine(&self, tractor: f32, a: &[f32; 4], b: &[f32; 4]) -> f32 {
+        let t_trailer = angle_diff(b[3], a[3]).abs() / self.trailer_rate();
+        let t = (tractor * TRACTOR_SLACK).max(t_trailer);
+        if t.is_nan() {
+            0.0
+        } else {
+            t
+        }
+    }
+
     /// `true` when the bodies of `x`, thickened by `r`, are inside the bounds and clear.
     pub fn bodies_free(&self, world: &World<'_>, x: &[f32; 4], r: [f32; 2]) -> bool {
         let [a, b] = self.bodies(x);
@@ -498,29 +550,54 @@ impl System for Trailer {
         [cos(x[2]), sin(x[2]), cos(h), sin(h)]
     }
 
+    /// The larger of the tractor's Dubins bound and the trailer's heading
+    /// bound (see the module docs).
     fn time_lower_bound(&self, a: &[f32; 4], b: &[f32; 4]) -> f32 {
-        let p = &self.params;
-        let v = p.speed_max;
-        let d = sqrt(crate::math::norm2_sq([b[0] - a[0], b[1] - a[1]]));
-        let t_pos = d / v;
-        let t_head = angle_diff(b[2], a[2]).abs() / (p.turn_rate * v);
-        let trailer_rate = v * (1.0 + p.hitch_offset.abs() * p.turn_rate) / p.trailer_wheelbase;
-        let t_trailer = angle_diff(b[3], a[3]).abs() / trailer_rate;
-        t_pos.max(t_head).max(t_trailer)
+        self.time_lower_bound_prepared(a, &self.prepare(a), b, &self.prepare(b))
     }
 
-    /// The bound of [`System::time_lower_bound`] at the smallest distance
-    /// and heading gaps between `b` and the box, less a relative 2⁻¹⁸.
+    #[inline]
+    fn time_lower_bound_prepared(
+        &self,
+        a: &[f32; 4],
+        pa: &super::Prepared,
+        b: &[f32; 4],
+        pb: &super::Prepared,
+    ) -> f32 {
+        let rho = 1.0 / self.params.turn_rate;
+        let l = dubins::length_lower_bound_offset(b[0] - a[0], b[1] - a[1], pa, pb, rho);
+        self.combine(l / self.params.speed_max, a, b)
+    }
+
+    /// [`dubins::length_lower_bounds`](super::dubins::length_lower_bounds)
+    /// on the tractors' poses, four at a time, then the trailer's term.
+    fn time_lower_bounds_prepared(
+        &self,
+        from: &[[f32; 4]],
+        pf: &[super::Prepared],
+        to: &[f32; 4],
+        pt: &super::Prepared,
+        out: &mut [f32],
+    ) {
+        let rho = 1.0 / self.params.turn_rate;
+        dubins::length_lower_bounds_of(from, pf, [to[0], to[1]], pt, rho, out, |x| [x[0], x[1]]);
+        let v = self.params.speed_max;
+        for (o, a) in out.iter_mut().zip(from).take(pf.len()) {
+            *o = self.combine(*o / v, a, to);
+        }
+    }
+
+    /// The car's box bound on the tractor's coordinates and the trailer's
+    /// heading gap, each less its slack (see the module docs).
     fn time_lower_bound_box(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4]) -> f32 {
         let p = &self.params;
-        let v = p.speed_max;
-        let dx = interval_gap(lo[0], hi[0], b[0]);
-        let dy = interval_gap(lo[1], hi[1], b[1]);
-        let t_pos = sqrt(crate::math::norm2_sq([dx, dy])) / v;
-        let t_head = angle_gap(lo[2], hi[2], b[2]) / (p.turn_rate * v);
-        let trailer_rate = v * (1.0 + p.hitch_offset.abs() * p.turn_rate) / p.trailer_wheelbase;
-        let t_trailer = angle_gap(lo[3], hi[3], b[3]) / trailer_rate;
-        let t = t_pos.max(t_head).max(t_trailer) * crate::index::BOX_SLACK;
+        let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
+        let tractor =
+            dubins::box_time_lower_bound(&pose(lo), &pose(hi), &pose(b), p.turn_rate, p.speed_max)
+                * TRACTOR_SLACK;
+        let t_trailer =
+            angle_gap(lo[3], hi[3], b[3]) / self.trailer_rate() * crate::index::BOX_SLACK;
+        let t = tractor.max(t_trailer);
         if t.is_nan() {
             0.0
         } else {
