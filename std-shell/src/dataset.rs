@@ -105,7 +105,7 @@ use std::fmt::Write as _;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
-pub use planner_labels::{planner_labels, LabelQuality, PlannerLabelOptions};
+pub use planner_labels::{planner_labels, LabelQuality, PlannerLabelOptions, SearchLabelOptions};
 
 /// Pairs generated per chunk (one seeded generator per chunk).
 pub const CHUNK: usize = 4096;
@@ -332,6 +332,46 @@ impl PairSampling {
     }
 }
 
+/// Where the labels of `l4kde dataset` come from (`--labels`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LabelSource {
+    /// The closed-form minimum time ([`dubins_cost`]; the car only).
+    Exact,
+    /// The lattice search for systems without a closed form
+    /// ([`planner_labels::search_labels`]), on any system.
+    Planner,
+    /// The cost-to-come of obstacle-free RRT trees ([`planner_labels()`]),
+    /// the procedure the shipped trailer and pendulum networks were
+    /// trained on.
+    Tree,
+}
+
+impl LabelSource {
+    /// The source a system gets when none is asked for: exact for the
+    /// car, trees for the others (what their shipped networks were
+    /// trained on).
+    pub fn default_for(system: &str) -> Self {
+        if system == DubinsCar::NAME {
+            LabelSource::Exact
+        } else {
+            LabelSource::Tree
+        }
+    }
+}
+
+impl std::str::FromStr for LabelSource {
+    type Err = anyhow::Error;
+
+    fn from_str(s: &str) -> anyhow::Result<Self> {
+        match s {
+            "exact" => Ok(LabelSource::Exact),
+            "planner" | "search" => Ok(LabelSource::Planner),
+            "tree" => Ok(LabelSource::Tree),
+            _ => bail!("unknown label source `{s}`: exact, planner or tree"),
+        }
+    }
+}
+
 /// Options of `l4kde dataset`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DatasetOptions {
@@ -345,8 +385,12 @@ pub struct DatasetOptions {
     pub turn_rates: Vec<f32>,
     /// Seed; the same seed gives the same file.
     pub seed: u64,
-    /// The pair distribution.
+    /// The pair distribution (exact labels; the other sources use its
+    /// `extent` only).
     pub sampling: PairSampling,
+    /// Where the labels come from (`None`: [`LabelSource::default_for`]
+    /// the system).
+    pub labels: Option<LabelSource>,
 }
 
 impl Default for DatasetOptions {
@@ -358,6 +402,7 @@ impl Default for DatasetOptions {
             turn_rates: default_turn_rates(),
             seed: 1,
             sampling: PairSampling::default(),
+            labels: None,
         }
     }
 }
@@ -651,17 +696,31 @@ pub fn generate(opts: &DatasetOptions, progress: bool) -> anyhow::Result<Dataset
     if opts.samples == 0 {
         bail!("--samples must be at least 1");
     }
-    if opts.system == Trailer::NAME {
-        return generate_trailer(opts, progress, t0);
-    }
-    if opts.system == DoublePendulum::NAME || opts.system == "double-pendulum" {
-        return generate_pendulum(opts, progress, t0);
-    }
-    if opts.system != DubinsCar::NAME {
+    let system = if opts.system == "double-pendulum" {
+        DoublePendulum::NAME
+    } else {
+        opts.system.as_str()
+    };
+    if ![DubinsCar::NAME, Trailer::NAME, DoublePendulum::NAME].contains(&system) {
         bail!(
-            "no labels for system `{}`: only `dubins` (exact), `trailer` and `double-pendulum` (planner trees) are labelled",
+            "no labels for system `{}`: only `dubins`, `trailer` and `double-pendulum` are labelled",
             opts.system
         );
+    }
+    let source = opts.labels.unwrap_or(LabelSource::default_for(system));
+    match (system, source) {
+        (_, LabelSource::Planner) => return generate_search(opts, system, progress, t0),
+        (s, LabelSource::Exact) if s != DubinsCar::NAME => {
+            bail!("--labels exact: the {s} has no closed-form minimum time (use planner or tree)")
+        }
+        (s, LabelSource::Tree) if s == Trailer::NAME => {
+            return generate_trailer(opts, progress, t0)
+        }
+        (s, LabelSource::Tree) if s == DoublePendulum::NAME => {
+            return generate_pendulum(opts, progress, t0)
+        }
+        (_, LabelSource::Tree) => return generate_dubins_tree(opts, progress, t0),
+        _ => {}
     }
     let pb = progress_bar(opts.samples as u64, progress, "pairs");
     let (table, redrawn) = generate_dubins(opts, &pb)?;
@@ -690,6 +749,84 @@ fn save_and_summarise(
         cost_mean: mean,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// `l4kde dataset --labels planner`: lattice-search labels
+/// ([`planner_labels::search_labels`] with [`SearchLabelOptions::default`]'s
+/// labels per root, as many roots as `samples` needs; the first `samples`
+/// rows are written). The car's roots draw Ω from the turn rates and
+/// start in the `extent` box ([`planner_labels::dubins_search_problem`]);
+/// the trailer's ([`planner_labels::trailer_search_problem`]) and the
+/// pendulum's ([`planner_labels::pendulum_search_problem`]) have the
+/// parameters their tree labels have.
+pub fn generate_search(
+    opts: &DatasetOptions,
+    system: &str,
+    progress: bool,
+    t0: std::time::Instant,
+) -> anyhow::Result<DatasetSummary> {
+    opts.sampling.validate()?;
+    let base = SearchLabelOptions::default();
+    let per_root = base.per_root.min(opts.samples);
+    let sopts = SearchLabelOptions {
+        roots: opts.samples.div_ceil(per_root),
+        per_root,
+        seed: opts.seed,
+        ..base
+    };
+    let extent = opts.sampling.extent;
+    let pb = progress_bar(sopts.roots as u64, progress, "roots");
+    let mut table = if system == DubinsCar::NAME {
+        let rates = &opts.turn_rates;
+        planner_labels::search_labels(
+            &sopts,
+            |_, rng| planner_labels::dubins_search_problem(rates, extent, rng),
+            &pb,
+        )?
+    } else if system == Trailer::NAME {
+        let rates = [TrailerParams::default().turn_rate];
+        planner_labels::search_labels(
+            &sopts,
+            |_, rng| planner_labels::trailer_search_problem(&rates, extent, rng),
+            &pb,
+        )?
+    } else {
+        let p = planner_labels::pendulum_label_params();
+        planner_labels::search_labels(
+            &sopts,
+            |_, rng| {
+                planner_labels::pendulum_search_problem(&[p.torque1_max], &[p.torque2_max], rng)
+            },
+            &pb,
+        )?
+    };
+    pb.finish_and_clear();
+    if table.rows() == 0 {
+        bail!("the {system}'s searches labelled no pair");
+    }
+    table.data.truncate(opts.samples * table.width());
+    save_and_summarise(&table, &opts.out, 0, t0)
+}
+
+/// Iterations of each labelling run of [`generate_dubins_tree`].
+pub const DUBINS_LABEL_ITERATIONS: u64 = 2_000;
+
+/// `l4kde dataset --system dubins --labels tree`: the car's labels by the
+/// trailer's tree procedure ([`generate_trailer`]), from
+/// [`planner_labels::dubins_label_problem`] starts in the `extent` box,
+/// for comparison with the exact labels.
+pub fn generate_dubins_tree(
+    opts: &DatasetOptions,
+    progress: bool,
+    t0: std::time::Instant,
+) -> anyhow::Result<DatasetSummary> {
+    opts.sampling.validate()?;
+    let extent = opts.sampling.extent;
+    let rates = &opts.turn_rates;
+    let table = tree_label_set(opts, progress, "car", DUBINS_LABEL_ITERATIONS, |_, rng| {
+        planner_labels::dubins_label_problem(rates, extent, rng)
+    })?;
+    save_and_summarise(&table, &opts.out, 0, t0)
 }
 
 /// Iterations of each labelling run of [`generate_trailer`].

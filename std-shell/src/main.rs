@@ -281,9 +281,15 @@ fn create_parent(path: &std::path::Path) -> Result<()> {
 /// Arguments of `l4kde dataset`.
 #[derive(clap::Args)]
 struct DatasetArgs {
-    /// The system (`dubins`: exact labels; `trailer`, `double-pendulum` or `pendulum`: planner-tree labels).
+    /// The system: `dubins`, `trailer`, `double-pendulum` or `pendulum`.
     #[arg(long, default_value = "dubins")]
     system: String,
+    /// Where the labels come from: `exact` (the car's closed form),
+    /// `planner` (near-optimal obstacle-free lattice searches, any system)
+    /// or `tree` (the cost-to-come of obstacle-free RRT trees) [default:
+    /// exact for the car, tree for the others].
+    #[arg(long, value_name = "SOURCE")]
+    labels: Option<dataset::LabelSource>,
     /// Number of pairs.
     #[arg(long, value_name = "N", default_value_t = 200_000)]
     samples: usize,
@@ -321,6 +327,7 @@ fn make_dataset(a: DatasetArgs) -> Result<()> {
             r_max: a.extent * std::f32::consts::SQRT_2,
             ..PairSampling::default()
         },
+        labels: a.labels,
     };
     let s = dataset::generate(&opts, true)?;
     outln!(

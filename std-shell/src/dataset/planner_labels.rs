@@ -3,7 +3,7 @@
 //! Two procedures, both generic over the system:
 //!
 //! * **Search labels** ([`search_labels`], `l4kde dataset --labels
-//!   planner`, the default for the trailer and the pendulum): from each of
+//!   planner`, on any system): from each of
 //!   many root states, an obstacle-free uniform-cost search over the
 //!   system's extreme controls on a fine state lattice
 //!   ([`super::search::uniform_cost_search`]) at a few scales; every
@@ -184,13 +184,16 @@ pub struct SearchLabelOptions {
     pub uniform_share: f32,
     /// Smallest cost labelled, s.
     pub min_cost: f32,
+    /// Largest cost labelled, s (the scales above it are not searched;
+    /// default: all of them).
+    pub max_cost: f32,
     /// Seed.
     pub seed: u64,
 }
 
 impl Default for SearchLabelOptions {
     /// 2 000 labels per root, a quarter of them from ancestors, a fifth
-    /// drawn uniformly, costs from 0.05 s.
+    /// drawn uniformly, costs from 0.05 s up to the last scale's.
     fn default() -> Self {
         SearchLabelOptions {
             roots: 100,
@@ -198,6 +201,7 @@ impl Default for SearchLabelOptions {
             ancestor_share: 0.25,
             uniform_share: 0.2,
             min_cost: 0.05,
+            max_cost: f32::INFINITY,
             seed: 1,
         }
     }
@@ -232,6 +236,9 @@ where
 {
     if !(opts.min_cost.is_finite() && opts.min_cost > 0.0) {
         anyhow::bail!("the smallest labelled cost must be positive");
+    }
+    if !(opts.max_cost > opts.min_cost) {
+        anyhow::bail!("the largest labelled cost must exceed the smallest");
     }
     let parts: Vec<anyhow::Result<Table>> = (0..opts.roots)
         .into_par_iter()
@@ -282,17 +289,20 @@ where
     let scales = sys.search_scales();
     let mut ranges = Vec::with_capacity(scales.len());
     let mut lo = opts.min_cost;
-    for sc in &scales {
+    let mut scales = scales;
+    for sc in &mut scales {
         if !(sc.max_cost > lo) {
             anyhow::bail!("search scales need increasing costs above the smallest label");
         }
+        if lo >= opts.max_cost {
+            break;
+        }
+        sc.max_cost = sc.max_cost.min(opts.max_cost);
         ranges.push((lo, sc.max_cost));
         lo = sc.max_cost;
     }
-    let widths: Vec<f64> = ranges
-        .iter()
-        .map(|&(a, b)| f64::from(b / a).ln())
-        .collect();
+    scales.truncate(ranges.len());
+    let widths: Vec<f64> = ranges.iter().map(|&(a, b)| f64::from(b / a).ln()).collect();
     let counts = apportion(opts.per_root, &widths);
     let mut pairs = Vec::with_capacity(opts.per_root);
     for ((sc, &(lo, hi)), &n) in scales.iter().zip(&ranges).zip(&counts) {
@@ -308,7 +318,6 @@ where
             },
         )
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let t0 = std::time::Instant::now();
         let reached = uniform_cost_search(
             &p,
             &controls,
@@ -319,9 +328,6 @@ where
                 max_states: sc.max_states,
             },
         );
-        if std::env::var_os("L4_DEBUG").is_some() {
-            eprintln!("scale up to {hi}: {} states in {:.2} s", reached.len(), t0.elapsed().as_secs_f64());
-        }
         draw_labels(opts, &reached, (lo, hi), n, rng, &mut pairs);
     }
     let mut t = Table::for_system::<S>();
@@ -430,23 +436,27 @@ fn draw_labels<X: Copy>(
 /// of the cell size (at top speed `v`); `extra` are the further
 /// angular coordinates' cells (the trailer's heading) at each scale.
 fn vehicle_scales(v: f32, far: f32, extra: [f32; 3], max_states: usize) -> Vec<SearchScale> {
-    [(0.05f32, 0.05f32, 1.5f32), (0.1, 0.1, 5.0), (0.2, 0.15, far)]
-        .iter()
-        .zip(extra)
-        .map(|(&(cell, angle, max_cost), e)| {
-            let mut resolution = vec![cell, cell, angle];
-            if e > 0.0 {
-                resolution.push(e);
-            }
-            SearchScale {
-                step: cell / v,
-                hold_steps: 1,
-                resolution,
-                max_cost,
-                max_states,
-            }
-        })
-        .collect()
+    [
+        (0.05f32, 0.05f32, 1.5f32),
+        (0.1, 0.1, 5.0),
+        (0.2, 0.15, far),
+    ]
+    .iter()
+    .zip(extra)
+    .map(|(&(cell, angle, max_cost), e)| {
+        let mut resolution = vec![cell, cell, angle];
+        if e > 0.0 {
+            resolution.push(e);
+        }
+        SearchScale {
+            step: cell / v,
+            hold_steps: 1,
+            resolution,
+            max_cost,
+            max_states,
+        }
+    })
+    .collect()
 }
 
 /// Steering angles of the vehicles' search: `n` equally spaced in `[-s, s]`.
@@ -461,7 +471,9 @@ impl SearchLabeled for DubinsCar {
     /// Top speed with seven steering angles from full left to full right.
     fn search_controls(&self) -> Vec<[f32; 2]> {
         let v = self.params().speed_max;
-        steering_levels(self.max_steer(), 7).map(|s| [v, s]).collect()
+        steering_levels(self.max_steer(), 7)
+            .map(|s| [v, s])
+            .collect()
     }
 
     fn search_scales(&self) -> Vec<SearchScale> {
@@ -478,7 +490,9 @@ impl SearchLabeled for Trailer {
     /// Top speed with seven steering angles from full left to full right.
     fn search_controls(&self) -> Vec<[f32; 2]> {
         let v = self.params().speed_max;
-        steering_levels(self.max_steer(), 7).map(|s| [v, s]).collect()
+        steering_levels(self.max_steer(), 7)
+            .map(|s| [v, s])
+            .collect()
     }
 
     /// The car's scales, with the trailer's heading in cells of 0.1, 0.15
@@ -510,16 +524,20 @@ impl SearchLabeled for DoublePendulum {
     /// / 0.64 rad/s, primitives of 0.02 / 0.04 / 0.08 s, up to 0.4, 1.2
     /// and 4 s.
     fn search_scales(&self) -> Vec<SearchScale> {
-        [(0.04f32, 0.16f32, 0.02f32, 0.4f32), (0.08, 0.32, 0.04, 1.2), (0.16, 0.64, 0.08, 4.0)]
-            .iter()
-            .map(|&(a, w, dt, max_cost)| SearchScale {
-                step: dt,
-                hold_steps: 1,
-                resolution: vec![a, w, a, w],
-                max_cost,
-                max_states: 3_000_000,
-            })
-            .collect()
+        [
+            (0.04f32, 0.16f32, 0.02f32, 0.4f32),
+            (0.08, 0.32, 0.04, 1.2),
+            (0.16, 0.64, 0.08, 4.0),
+        ]
+        .iter()
+        .map(|&(a, w, dt, max_cost)| SearchScale {
+            step: dt,
+            hold_steps: 1,
+            resolution: vec![a, w, a, w],
+            max_cost,
+            max_states: 3_000_000,
+        })
+        .collect()
     }
 }
 
@@ -617,8 +635,14 @@ pub fn pendulum_search_problem(
     let goal = PendulumGoal {
         tip_height: params.pivot[1] + arm.reach() * (1.0 - 1e-6),
     };
-    Problem::new(arm, world, start, goal, DoublePendulum::default_propagation())
-        .map_err(|e| anyhow::anyhow!("{e}"))
+    Problem::new(
+        arm,
+        world,
+        start,
+        goal,
+        DoublePendulum::default_propagation(),
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// An obstacle-free Dubins labelling problem in the box `[0, extent]²`: the
@@ -733,7 +757,37 @@ pub fn pendulum_label_problem(rng: &mut Rng) -> anyhow::Result<Problem<'static, 
 /// pairs say nothing about the planner's labels.
 pub const QUALITY_MIN_DISTANCE: f32 = 0.05;
 
-/// How near optimal a set of Dubins labels is: the ratio label / exact cost.
+/// Relative increase of Ω in [`relaxed_dubins_cost`].
+pub const QUALITY_TURN_RELAXATION: f32 = 1e-3;
+
+/// The exact Dubins cost of `a → b` for a car whose turn-rate limit is Ω
+/// raised by [`QUALITY_TURN_RELAXATION`] (the smaller of the two costs):
+/// what label qualities are measured against.
+///
+/// A full-lock arc, which the search's extreme controls drive all the
+/// time, ends in a pose that the exact car reaches at exactly its largest
+/// curvature; once the end pose is rounded to `f32` it may need a
+/// curvature a hair above Ω, and the exact cost of the stored pair jumps
+/// to a whole loop (`2π/Ω` more) although a real trajectory of that
+/// duration reached it (a rounding of 10⁻⁶ m across a 5 cm arc asks for
+/// a curvature about 3·10⁻⁴ Ω higher). A car with Ω larger by 10⁻³ can
+/// follow every path
+/// of the exact car, so its cost is never larger: ratios against it are at
+/// least the ratios against the exact cost wherever that is continuous,
+/// and only the rounding artefacts go.
+pub fn relaxed_dubins_cost(p: &DubinsParams, a: &[f32; 3], b: &[f32; 3]) -> Option<f32> {
+    let relaxed = DubinsParams {
+        turn_rate: p.turn_rate * (1.0 + QUALITY_TURN_RELAXATION),
+        ..*p
+    };
+    match (dubins_cost(p, a, b), dubins_cost(&relaxed, a, b)) {
+        (Some(e), Some(r)) => Some(e.min(r)),
+        (e, r) => e.or(r),
+    }
+}
+
+/// How near optimal a set of Dubins labels is: the ratio label / exact cost
+/// ([`relaxed_dubins_cost`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct LabelQuality {
     /// Pairs compared (pairs closer than [`QUALITY_MIN_DISTANCE`] are skipped).
@@ -768,7 +822,7 @@ pub fn dubins_label_quality(table: &Table) -> anyhow::Result<LabelQuality> {
             skipped += 1;
             continue;
         }
-        if let Some(exact) = dubins_cost(car.params(), &a, &b) {
+        if let Some(exact) = relaxed_dubins_cost(car.params(), &a, &b) {
             ratios.push(f64::from(r[7]) / f64::from(exact));
         }
     }
@@ -787,4 +841,65 @@ pub fn dubins_label_quality(table: &Table) -> anyhow::Result<LabelQuality> {
         min: ratios[0],
         within_10pct: ratios.iter().filter(|&&r| r <= 1.1).count() as f64 / ratios.len() as f64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The car's search labels, on a few roots and costs up to 5 s: every
+    /// label is the duration of a real trajectory, so never below the
+    /// exact cost (against Ω relaxed by 10⁻³ for the `f32` rounding of
+    /// full-lock arcs, see [`relaxed_dubins_cost`]; pairs closer than
+    /// [`QUALITY_MIN_DISTANCE`] left out as there), and near it: measured
+    /// mean 1.03, p90 1.06 on 15 000 labels of the full cost range.
+    #[test]
+    fn car_search_labels_are_real_and_near_optimal() {
+        let rates = super::super::default_turn_rates();
+        let opts = SearchLabelOptions {
+            roots: 3,
+            per_root: 400,
+            max_cost: 5.0,
+            seed: 5,
+            ..SearchLabelOptions::default()
+        };
+        let pb = ProgressBar::hidden();
+        let make = |_: usize, rng: &mut Rng| dubins_search_problem(&rates, 10.0, rng);
+        let table = search_labels(&opts, make, &pb).unwrap();
+        assert_eq!(table.rows(), 1200);
+        for i in 0..table.rows() {
+            let r = table.row(i);
+            let (car, a, b) = DubinsCar::from_row(&r[..7]).unwrap();
+            assert!(r[7] > 0.0 && r[7] <= 5.0 + 1e-3);
+            if (b[0] - a[0]).hypot(b[1] - a[1]) < QUALITY_MIN_DISTANCE {
+                continue;
+            }
+            let exact = relaxed_dubins_cost(car.params(), &a, &b).unwrap();
+            assert!(
+                r[7] >= exact * (1.0 - 1e-5),
+                "label {} below the exact cost {exact}: {a:?} → {b:?}, Ω {}",
+                r[7],
+                car.params().turn_rate
+            );
+        }
+        let q = dubins_label_quality(&table).unwrap();
+        assert!(q.min >= 1.0 - 1e-5, "{q:?}");
+        assert!(q.mean_ratio <= 1.1 && q.p90 <= 1.2, "{q:?}");
+        // Deterministic for a seed.
+        let one = SearchLabelOptions {
+            roots: 1,
+            per_root: 50,
+            max_cost: 1.0,
+            ..opts
+        };
+        let t1 = search_labels(&one, make, &pb).unwrap();
+        assert_eq!(t1.data, search_labels(&one, make, &pb).unwrap().data);
+    }
+
+    #[test]
+    fn apportion_splits_by_weight() {
+        assert_eq!(apportion(10, &[1.0, 1.0]), vec![5, 5]);
+        assert_eq!(apportion(10, &[3.0, 1.0, 0.0]).iter().sum::<usize>(), 10);
+        assert_eq!(apportion(5, &[]), Vec::<usize>::new());
+    }
 }
