@@ -8,9 +8,7 @@
 //! cargo run --release -p l4kde --example train_dev -- labels STARTS ITERS K ANCESTORS OUT
 //! ```
 
-use l4kde::dataset::{
-    self, planner_labels, DatasetOptions, Labeled, PlannerLabelOptions, TreePairs,
-};
+use l4kde::dataset::{self, planner_labels, DatasetOptions, PlannerLabelOptions, TreePairs};
 use l4kde::train::{train_file, TrainOptions};
 use l4kde_core::nn::features::FeatureKind;
 use l4kde_core::plan::rrt::{Rrt, RrtParams};
@@ -75,8 +73,8 @@ fn main() -> anyhow::Result<()> {
             let q = dataset::planner_labels::dubins_label_quality(&table)?;
             println!("rows {} in {secs:.1} s\n{}", table.rows(), serde_json::to_string_pretty(&q)?);
         }
-        "search-car" => search_car(arg(1).parse()?, arg(2).parse()?, arg(3).parse()?, arg(4).parse()?, arg(5).parse()?, arg(6))?,
         "search-labels" => search_labels_dev(arg(1), arg(2).parse()?, arg(3).parse()?, arg(4))?,
+        "trailer-compare" => trailer_compare(arg(1).parse()?, arg(2).parse()?)?,
         "sst-labels" => sst_labels(arg(1).parse()?, arg(2).parse()?, arg(3).parse()?, arg(4))?,
         _ => anyhow::bail!("usage: dataset N OUT [SEED] | train DATA OUT FEATURES [HIDDEN] [MAX_S] | labels STARTS ITERS K ANCESTORS OUT"),
     }
@@ -170,135 +168,6 @@ fn sst_labels(starts: usize, iters: u64, radius_scale: f32, out: &str) -> anyhow
     Ok(())
 }
 
-/// Uniform-cost search on the car: every representative's label against the exact cost.
-fn search_car(
-    starts: usize,
-    step: f32,
-    res_pos: f32,
-    res_th: f32,
-    max_cost: f32,
-    controls: &str,
-) -> anyhow::Result<()> {
-    use l4kde::dataset::search::{uniform_cost_search, SearchOptions};
-    use l4kde_core::prelude::*;
-    use rayon::prelude::*;
-    let rates = dataset::default_turn_rates();
-    let t0 = std::time::Instant::now();
-    let ncontrols: usize = controls.parse().unwrap_or(3);
-    let parts: Vec<(dataset::Table, usize)> = (0..starts)
-        .into_par_iter()
-        .map(|i| {
-            let mut rng = dataset::chunk_rng(1, i as u64);
-            let w = rates[rng.below(rates.len() as u32) as usize];
-            let car = DubinsCar::new(DubinsParams {
-                turn_rate: w,
-                ..Default::default()
-            })
-            .unwrap();
-            let e = 4.0 * max_cost + 10.0;
-            let world = World::new([-e, -e], [e, e], &[]).unwrap();
-            let start = [0.0, 0.0, rng.range(-3.14159, 3.14159)];
-            let problem = Problem::new(
-                car,
-                world,
-                start,
-                PositionGoal::disc([e - 0.5, e - 0.5], 0.05),
-                Propagation {
-                    step,
-                    min_steps: 1,
-                    max_steps: 1,
-                },
-            )
-            .unwrap();
-            let s = car.max_steer();
-            let us: Vec<[f32; 2]> = (0..ncontrols)
-                .map(|k| [1.0, -s + 2.0 * s * k as f32 / (ncontrols - 1) as f32])
-                .collect();
-            let r = uniform_cost_search(
-                &problem,
-                &us,
-                &SearchOptions {
-                    hold_steps: 1,
-                    resolution: vec![res_pos, res_pos, res_th],
-                    max_cost,
-                    max_states: 5_000_000,
-                },
-            );
-            let pairs: Vec<_> = r.iter().skip(1).map(|x| (start, x.state, x.cost)).collect();
-            let mut t = dataset::Table::for_system::<DubinsCar>();
-            dataset::rows_of(&car, &pairs, &mut t);
-            (t, r.len())
-        })
-        .collect();
-    let mut table = dataset::Table::for_system::<DubinsCar>();
-    let mut reps = 0;
-    for (p, n) in parts {
-        table.data.extend_from_slice(&p.data);
-        reps += n;
-    }
-    let secs = t0.elapsed().as_secs_f64();
-    println!("{reps} representatives in {secs:.1} s");
-    let mut shown = 0;
-    for i in 0..table.rows() {
-        let r = table.row(i);
-        let (car, a, b) = l4kde_core::system::dubins::DubinsCar::from_row(&r[..7])?;
-        let ex = dataset::dubins_cost(car.params(), &a, &b).unwrap_or(f32::NAN);
-        if r[7] < 0.99 * ex && shown < 8 {
-            shown += 1;
-            let mut p = *car.params();
-            let mut rel = vec![];
-            for eps in [1e-6f32, 1e-5, 1e-4, 1e-3] {
-                p.turn_rate = car.params().turn_rate * (1.0 + eps);
-                rel.push(dataset::dubins_cost(&p, &a, &b).unwrap_or(f32::NAN));
-            }
-            println!(
-                "label {} exact {ex} relaxed {rel:?} a {a:?} b {b:?} w {}",
-                r[7],
-                car.params().turn_rate
-            );
-        }
-    }
-    // Quality by cost band.
-    for (lo, hi) in [
-        (0.0f32, 1.0f32),
-        (1.0, 3.0),
-        (3.0, 10.0),
-        (10.0, 1e9),
-        (0.0, 1e9),
-    ] {
-        let mut t = dataset::Table::for_system::<DubinsCar>();
-        for i in 0..table.rows() {
-            let r = table.row(i);
-            if r[7] >= lo && r[7] < hi {
-                t.push(r);
-            }
-        }
-        if t.rows() == 0 {
-            continue;
-        }
-        // Subsample for speed.
-        let mut s = dataset::Table::for_system::<DubinsCar>();
-        let step = (t.rows() / 50_000).max(1);
-        for i in (0..t.rows()).step_by(step) {
-            s.push(t.row(i));
-        }
-        let q = dataset::planner_labels::dubins_label_quality(&s)?;
-        println!(
-            "cost [{lo}, {hi}): n {} mean {:.3} p50 {:.3} p90 {:.3} p99 {:.3} min {:.4}",
-            t.rows(),
-            q.mean_ratio,
-            q.p50,
-            q.p90,
-            q.p99,
-            q.min
-        );
-    }
-    Ok(())
-}
-
-#[allow(dead_code)]
-fn low_ratio_probe() {}
-
 fn search_labels_dev(system: &str, roots: usize, per_root: usize, out: &str) -> anyhow::Result<()> {
     use l4kde::dataset::planner_labels::*;
     let opts = SearchLabelOptions {
@@ -336,5 +205,155 @@ fn search_labels_dev(system: &str, roots: usize, per_root: usize, out: &str) -> 
         let q = dubins_label_quality(&table)?;
         println!("{}", serde_json::to_string_pretty(&q)?);
     }
+    Ok(())
+}
+
+/// The trailer's search labels against its previous (RRT tree) labels:
+/// for every node of a tree-label run from a root, the cheapest search
+/// representative from the same root in the node's cell (0.2 m, 0.15 rad,
+/// 0.2 rad: the coarsest search scale's), and both against the tractor's
+/// Dubins lower bound.
+fn trailer_compare(roots: usize, per_root: usize) -> anyhow::Result<()> {
+    use l4kde::dataset::planner_labels::SearchLabeled;
+    use l4kde::dataset::search::{uniform_cost_search, SearchOptions};
+    use l4kde_core::prelude::*;
+    use l4kde_core::system::PositionGoal;
+    use rayon::prelude::*;
+    use std::collections::HashMap;
+    let key = |x: &[f32; 4]| {
+        let w = |v: f32, r: f32| (v / r).floor() as i32;
+        let a = |v: f32, r: f32| {
+            let bins = (std::f32::consts::TAU / r).round() as i32;
+            (((v + std::f32::consts::PI) / r).floor() as i32).rem_euclid(bins)
+        };
+        [w(x[0], 0.2), w(x[1], 0.2), a(x[2], 0.15), a(x[3], 0.2)]
+    };
+    let t0 = std::time::Instant::now();
+    let per: Vec<Vec<(f32, f32, f32, f32)>> = (0..roots)
+        .into_par_iter()
+        .map(|i| {
+            let iters = dataset::TRAILER_LABEL_ITERATIONS;
+            let lopts = PlannerLabelOptions {
+                starts: 1,
+                iterations: iters,
+                capacity: iters as usize + 1,
+                seed: 100 + i as u64,
+                pairs: TreePairs { ancestors: 0 },
+            };
+            let rrt = Rrt::new(RrtParams {
+                goal_bias: 0.0,
+                control_samples: 4,
+            });
+            let pb = indicatif::ProgressBar::hidden();
+            let table = planner_labels(
+                &lopts,
+                |_, rng| planner_labels::trailer_label_problem(10.0, rng),
+                &rrt,
+                &EuclideanScan::default(),
+                &pb,
+            )
+            .unwrap();
+            let row0 = table.row(0);
+            let root = [row0[0], row0[1], row0[2], row0[3]];
+            let t = Trailer::default();
+            let m = 25.0;
+            let world = World::new([-m, -m], [10.0 + m, 10.0 + m], &[]).unwrap();
+            let goal = PositionGoal::disc([-m + 0.01, -m + 0.01], 0.001);
+            let controls = t.search_controls();
+            let mut best: HashMap<[i32; 4], ([f32; 4], f32)> = HashMap::new();
+            for sc in t.search_scales() {
+                let p = Problem::new(
+                    t,
+                    world,
+                    root,
+                    goal,
+                    Propagation {
+                        step: sc.step,
+                        min_steps: 1,
+                        max_steps: sc.hold_steps,
+                    },
+                )
+                .unwrap();
+                let r = uniform_cost_search(
+                    &p,
+                    &controls,
+                    &SearchOptions {
+                        hold_steps: sc.hold_steps,
+                        resolution: sc.resolution.clone(),
+                        max_cost: sc.max_cost,
+                        max_states: sc.max_states,
+                    },
+                );
+                for x in &r {
+                    let e = best
+                        .entry(key(&x.state))
+                        .or_insert((x.state, f32::INFINITY));
+                    if x.cost < e.1 {
+                        *e = (x.state, x.cost);
+                    }
+                }
+            }
+            let step = (table.rows() / per_root.max(1)).max(1);
+            let mut out = Vec::new();
+            for k in (0..table.rows()).step_by(step) {
+                let r = table.row(k);
+                let b = [r[4], r[5], r[6], r[7]];
+                if let Some(&(s, c)) = best.get(&key(&b)) {
+                    out.push((
+                        r[10],
+                        c,
+                        t.time_lower_bound(&root, &b),
+                        t.time_lower_bound(&root, &s),
+                    ));
+                }
+            }
+            eprintln!(
+                "root {i}: {} tree nodes, {} matched",
+                table.rows(),
+                out.len()
+            );
+            out
+        })
+        .collect();
+    let all: Vec<_> = per.into_iter().flatten().collect();
+    let stats = |name: &str, v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n == 0 {
+            return;
+        }
+        let mean = v.iter().sum::<f64>() / n as f64;
+        println!(
+            "{name}: n {n} mean {mean:.3} p10 {:.3} median {:.3} p90 {:.3}",
+            v[n / 10],
+            v[n / 2],
+            v[(n * 9) / 10]
+        );
+    };
+    for min_cost in [0.0f32, 2.0] {
+        let sel: Vec<_> = all.iter().filter(|x| x.0 >= min_cost).collect();
+        println!("tree labels of at least {min_cost} s:");
+        stats(
+            "  search / tree label",
+            &mut sel.iter().map(|x| f64::from(x.1 / x.0)).collect(),
+        );
+        stats(
+            "  tree label / bound",
+            &mut sel
+                .iter()
+                .filter(|x| x.2 > 0.0)
+                .map(|x| f64::from(x.0 / x.2))
+                .collect(),
+        );
+        stats(
+            "  search label / bound",
+            &mut sel
+                .iter()
+                .filter(|x| x.3 > 0.0)
+                .map(|x| f64::from(x.1 / x.3))
+                .collect(),
+        );
+    }
+    println!("in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
 }

@@ -775,34 +775,56 @@ pub fn generate_search(
         ..base
     };
     let extent = opts.sampling.extent;
-    let pb = progress_bar(sopts.roots as u64, progress, "roots");
-    let mut table = if system == DubinsCar::NAME {
-        let rates = &opts.turn_rates;
-        planner_labels::search_labels(
-            &sopts,
-            |_, rng| planner_labels::dubins_search_problem(rates, extent, rng),
-            &pb,
-        )?
-    } else if system == Trailer::NAME {
-        let rates = [TrailerParams::default().turn_rate];
-        planner_labels::search_labels(
-            &sopts,
-            |_, rng| planner_labels::trailer_search_problem(&rates, extent, rng),
-            &pb,
-        )?
-    } else {
-        let p = planner_labels::pendulum_label_params();
-        planner_labels::search_labels(
-            &sopts,
-            |_, rng| {
-                planner_labels::pendulum_search_problem(&[p.torque1_max], &[p.torque2_max], rng)
-            },
-            &pb,
-        )?
+    let batch = |sopts: &SearchLabelOptions, pb: &ProgressBar| -> anyhow::Result<Table> {
+        if system == DubinsCar::NAME {
+            let rates = &opts.turn_rates;
+            planner_labels::search_labels(
+                sopts,
+                |_, rng| planner_labels::dubins_search_problem(rates, extent, rng),
+                pb,
+            )
+        } else if system == Trailer::NAME {
+            let rates = [TrailerParams::default().turn_rate];
+            planner_labels::search_labels(
+                sopts,
+                |_, rng| planner_labels::trailer_search_problem(&rates, extent, rng),
+                pb,
+            )
+        } else {
+            let p = planner_labels::pendulum_label_params();
+            planner_labels::search_labels(
+                sopts,
+                |_, rng| {
+                    planner_labels::pendulum_search_problem(&[p.torque1_max], &[p.torque2_max], rng)
+                },
+                pb,
+            )
+        }
     };
-    pb.finish_and_clear();
-    if table.rows() == 0 {
-        bail!("the {system}'s searches labelled no pair");
+    // A root may yield fewer labels than asked (few states in a cost
+    // range): further batches of roots, seeded from the seed plus the
+    // batch index, until there are enough rows.
+    // No roots: the system's empty table.
+    let mut table = batch(
+        &SearchLabelOptions { roots: 0, ..sopts },
+        &ProgressBar::hidden(),
+    )?;
+    let mut start = 0u64;
+    while table.rows() < opts.samples {
+        let missing = opts.samples - table.rows();
+        let more = SearchLabelOptions {
+            roots: missing.div_ceil(per_root),
+            seed: opts.seed.wrapping_add(start),
+            ..sopts
+        };
+        let pb = progress_bar(more.roots as u64, progress, "roots");
+        let part = batch(&more, &pb)?;
+        pb.finish_and_clear();
+        if part.rows() == 0 {
+            bail!("the {system}'s searches labelled no pair");
+        }
+        table.data.extend_from_slice(&part.data);
+        start += 1;
     }
     table.data.truncate(opts.samples * table.width());
     save_and_summarise(&table, &opts.out, 0, t0)

@@ -311,6 +311,8 @@ struct DatasetArgs {
 }
 
 fn make_dataset(a: DatasetArgs) -> Result<()> {
+    let measure =
+        a.system == "dubins" && a.labels.is_some_and(|l| l != dataset::LabelSource::Exact);
     let opts = DatasetOptions {
         system: a.system,
         samples: a.samples,
@@ -340,6 +342,21 @@ fn make_dataset(a: DatasetArgs) -> Result<()> {
         s.cost_mean,
         s.redrawn
     );
+    if measure {
+        // The car has exact costs: say how near optimal the labels are.
+        let table = dataset::load(&s.out)?;
+        let q = dataset::planner_labels::dubins_label_quality(&table)?;
+        outln!(
+            "label / exact cost over {} pairs: mean {:.3}, median {:.3}, p90 {:.3}, p99 {:.3}, min {:.3}; {:.1} % within 10 %",
+            q.pairs,
+            q.mean_ratio,
+            q.p50,
+            q.p90,
+            q.p99,
+            q.min,
+            100.0 * q.within_10pct
+        );
+    }
     Ok(())
 }
 

@@ -14,7 +14,10 @@
 //!   ancestor on their own path instead of the root (a sub-path of a
 //!   shortest path is a shortest path). On the Dubins car, where the exact
 //!   cost is known, they are within a few per cent of it
-//!   ([`dubins_label_quality`]; `weights/README.md` has the numbers).
+//!   ([`dubins_label_quality`]): `l4kde dataset --system dubins --labels
+//!   planner --samples 40000` gives label / exact cost mean 1.026, median
+//!   1.014, p90 1.061, p99 1.151, min 1.000 (two minutes on two cores),
+//!   where `--labels tree` gives mean 3.24, median 2.72, p90 4.94.
 //! * **Tree labels** ([`planner_labels()`], `--labels tree`): the
 //!   cost-to-come of the nodes of long obstacle-free planning runs, the
 //!   earlier procedure, kept for comparison:
@@ -34,7 +37,10 @@
 //! with the duration of whatever path happened to reach it first (for the
 //! car about 3× the optimum); SST\* run long improves that (1.4× after
 //! 200 000 iterations), the lattice search reaches a few per cent for a
-//! fraction of the work.
+//! fraction of the work. On the trailer (no exact cost) the search labels
+//! sit at a median 1.0–1.08× the tractor's Dubins lower bound
+//! ([`System::time_lower_bound`](l4kde_core::system::System::time_lower_bound)),
+//! the tree labels at 2.0–2.2×.
 //!
 //! Roots (starts) are processed in parallel, each with its own generator
 //! seeded from `(seed, root index)`, and concatenated in order:
@@ -237,7 +243,7 @@ where
     if !(opts.min_cost.is_finite() && opts.min_cost > 0.0) {
         anyhow::bail!("the smallest labelled cost must be positive");
     }
-    if !(opts.max_cost > opts.min_cost) {
+    if opts.max_cost.is_nan() || opts.max_cost <= opts.min_cost {
         anyhow::bail!("the largest labelled cost must exceed the smallest");
     }
     let parts: Vec<anyhow::Result<Table>> = (0..opts.roots)
@@ -260,7 +266,7 @@ where
 /// Splits `total` into parts proportional to `weights` (largest remainders).
 fn apportion(total: usize, weights: &[f64]) -> Vec<usize> {
     let sum: f64 = weights.iter().sum();
-    if weights.is_empty() || !(sum > 0.0) {
+    if weights.is_empty() || sum.is_nan() || sum <= 0.0 {
         return vec![0; weights.len()];
     }
     let exact: Vec<f64> = weights.iter().map(|w| total as f64 * w / sum).collect();
@@ -291,7 +297,7 @@ where
     let mut lo = opts.min_cost;
     let mut scales = scales;
     for sc in &mut scales {
-        if !(sc.max_cost > lo) {
+        if sc.max_cost.is_nan() || sc.max_cost <= lo {
             anyhow::bail!("search scales need increasing costs above the smallest label");
         }
         if lo >= opts.max_cost {
