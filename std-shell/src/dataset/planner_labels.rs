@@ -902,6 +902,37 @@ mod tests {
         assert_eq!(t1.data, search_labels(&one, make, &pb).unwrap().data);
     }
 
+    /// The trailer's time lower bound (the tractor's Dubins time) never
+    /// exceeds a search label, the duration of a real trajectory, and is
+    /// tight on them.
+    #[test]
+    fn trailer_bound_never_exceeds_a_search_label() {
+        let opts = SearchLabelOptions {
+            roots: 2,
+            per_root: 400,
+            max_cost: 3.0,
+            seed: 9,
+            ..SearchLabelOptions::default()
+        };
+        let make = |_: usize, rng: &mut Rng| trailer_search_problem(&[0.5], 10.0, rng);
+        let table = search_labels(&opts, make, &ProgressBar::hidden()).unwrap();
+        assert!(table.rows() > 500, "{}", table.rows());
+        let mut ratio = 0.0f64;
+        for i in 0..table.rows() {
+            let r = table.row(i);
+            let (t, a, b) = Trailer::from_row(&r[..10]).unwrap();
+            let lb = t.time_lower_bound(&a, &b);
+            assert!(
+                lb <= r[10] + 1e-4,
+                "bound {lb} > label {}: {a:?} → {b:?}",
+                r[10]
+            );
+            ratio += f64::from(lb / r[10]);
+        }
+        let mean = ratio / table.rows() as f64;
+        assert!(mean > 0.8, "mean bound / label {mean}");
+    }
+
     #[test]
     fn apportion_splits_by_weight() {
         assert_eq!(apportion(10, &[1.0, 1.0]), vec![5, 5]);

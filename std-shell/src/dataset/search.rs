@@ -245,14 +245,22 @@ mod tests {
             assert!(p < i);
             assert!((x.cost - r[p].cost - 0.1).abs() < 1e-5);
         }
-        // Straight ahead, 2 m: reached in 2 s.
+        // Every representative is reached no faster than a straight line
+        // at top speed allows.
+        for x in &r {
+            let d = (x.state[0].powi(2) + x.state[1].powi(2)).sqrt();
+            assert!(x.cost + 1e-4 >= d, "{x:?}");
+        }
+        // Straight ahead, 2 m: a representative within a cell of it is
+        // reached in 2 s, give or take one primitive (a cell keeps one state).
+        let (px, py) = (2.0 * 0.3f32.cos(), 2.0 * 0.3f32.sin());
         let ahead = r
             .iter()
-            .filter(|x| (x.state[0] - 2.0 * 0.3f32.cos()).abs() < 0.01)
-            .filter(|x| (x.state[1] - 2.0 * 0.3f32.sin()).abs() < 0.01)
+            .filter(|x| (x.state[0] - px).hypot(x.state[1] - py) < 0.1)
+            .filter(|x| (x.state[2] - 0.3).abs() < 0.1)
             .map(|x| x.cost)
             .fold(f32::INFINITY, f32::min);
-        assert!((ahead - 2.0).abs() < 1e-4, "{ahead}");
+        assert!((ahead - 2.0).abs() <= 0.1 + 1e-4, "{ahead}");
         // Deterministic.
         assert_eq!(uniform_cost_search(&problem, &controls, &opts), r);
     }
