@@ -251,24 +251,26 @@ pub fn weighted_sq_distance(a: &[f32], b: &[f32], w: &[f32], angular: &[bool]) -
     s
 }
 
-/// One classical Runge–Kutta step for `ẋ = f(x)` with `f` given as a closure.
+/// One classical Runge–Kutta step for `ẋ = f(x)` with `f` given as a closure:
+///
+/// ```text
+/// x' = x + dt/6 · (k1 + 2 k2 + 2 k3 + k4),   k1 = f(x), k2 = f(x + dt/2 k1), …
+/// ```
+///
+/// The stages are [`nalgebra::SVector`] arithmetic (element-wise, evaluated
+/// in the order written, nothing fused), so the result is the same bits on
+/// every target; `core/src/system/mod.rs`'s tests pin it against a plain
+/// array loop.
 pub fn rk4<const N: usize>(x: &[f32; N], dt: f32, f: impl Fn(&[f32; N]) -> [f32; N]) -> [f32; N] {
-    let add = |a: &[f32; N], k: &[f32; N], h: f32| {
-        let mut r = *a;
-        for i in 0..N {
-            r[i] = a[i] + h * k[i];
-        }
-        r
-    };
-    let k1 = f(x);
-    let k2 = f(&add(x, &k1, 0.5 * dt));
-    let k3 = f(&add(x, &k2, 0.5 * dt));
-    let k4 = f(&add(x, &k3, dt));
-    let mut r = *x;
-    for i in 0..N {
-        r[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
-    r
+    type V<const M: usize> = nalgebra::SVector<f32, M>;
+    let eval = |v: &V<N>| V::<N>::from(f(&v.clone().into()));
+    let x0 = V::<N>::from(*x);
+    let k1 = eval(&x0);
+    let k2 = eval(&(x0 + k1 * (0.5 * dt)));
+    let k3 = eval(&(x0 + k2 * (0.5 * dt)));
+    let k4 = eval(&(x0 + k3 * dt));
+    let sum = k1 + k2 * 2.0 + k3 * 2.0 + k4;
+    (x0 + sum * (dt / 6.0)).into()
 }
 
 /// A goal region in the plane: a disc around a position, optionally with a
@@ -325,5 +327,60 @@ impl PositionGoal {
             self.center[1] + r * crate::math::sin(a),
             th,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The array form `rk4` had before it used nalgebra.
+    fn rk4_arrays<const N: usize>(
+        x: &[f32; N],
+        dt: f32,
+        f: impl Fn(&[f32; N]) -> [f32; N],
+    ) -> [f32; N] {
+        let add = |a: &[f32; N], k: &[f32; N], h: f32| {
+            let mut r = *a;
+            for i in 0..N {
+                r[i] = a[i] + k[i] * h;
+            }
+            r
+        };
+        let k1 = f(x);
+        let k2 = f(&add(x, &k1, 0.5 * dt));
+        let k3 = f(&add(x, &k2, 0.5 * dt));
+        let k4 = f(&add(x, &k3, dt));
+        let mut r = *x;
+        for i in 0..N {
+            r[i] = x[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (dt / 6.0);
+        }
+        r
+    }
+
+    #[test]
+    fn rk4_equals_the_array_loop_bit_for_bit() {
+        let mut rng = crate::rng::Rng::seed(4);
+        let f = |y: &[f32; 4]| {
+            [
+                y[1],
+                -libm::sinf(y[0]) + 0.3 * y[3],
+                y[3],
+                y[0] * y[2] - 1.0,
+            ]
+        };
+        for _ in 0..20_000 {
+            let x = [
+                rng.range(-4.0, 4.0),
+                rng.range(-9.0, 9.0),
+                rng.range(-4.0, 4.0),
+                rng.range(-9.0, 9.0),
+            ];
+            let dt = rng.range(0.0, 0.1);
+            let (a, b) = (rk4(&x, dt, f), rk4_arrays(&x, dt, f));
+            for (u, v) in a.iter().zip(&b) {
+                assert_eq!(u.to_bits(), v.to_bits());
+            }
+        }
     }
 }
