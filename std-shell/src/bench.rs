@@ -11,14 +11,19 @@
 //! # The records file
 //!
 //! Each finished run is appended to `OUT/runs.jsonl` at once, as one JSON
-//! line ([`RunRecord`]) written in one call, so an interrupted benchmark
-//! loses only the runs in flight. With [`BenchOptions::resume`] the runs
-//! already in the file (matched by [`RunKey`](crate::results::RunKey):
-//! planner, selector, scene, parameter values, seed) are skipped, and an
-//! incomplete last line (the process was killed while writing it) is
-//! dropped. Without it an existing file is kept as `runs.jsonl.previous`
-//! and the benchmark starts afresh. The key holds no limits: resume with
-//! the bench file the records were made with, or the tables mix limits.
+//! line ([`RunRecord`]) written in one call and flushed
+//! ([`crate::atomic::append_line`]), so an interrupted benchmark loses
+//! only the runs in flight. With [`BenchOptions::resume`] the runs already
+//! in the file (matched by [`RunKey`](crate::results::RunKey): planner,
+//! selector, scene, parameter values, seed) are skipped, an incomplete
+//! last line (the process was killed while writing it) is dropped with a
+//! warning and its run made again, and a line that is not a record
+//! anywhere else refuses the file with its line number. The file is
+//! compacted to one record per run as it is resumed, so it never holds a
+//! run twice. Without `--resume` an existing file is kept as
+//! `runs.jsonl.previous` and the benchmark starts afresh. The key holds no
+//! limits: resume with the bench file the records were made with, or the
+//! tables mix limits.
 //!
 //! # Runs that cannot be made
 //!
@@ -27,7 +32,8 @@
 //! value out of range, a scene that does not load – is recorded with
 //! [`RunRecord::error`] set and shows as `N/A` in the tables; it never
 //! stops the benchmark. Such runs are cheap, so a resumed benchmark tries
-//! them again: once `plan` supports them they become real runs.
+//! them again, in place of their old records: once `plan` supports them
+//! they become real runs.
 //!
 //! Runs are handed out seed by seed (every configuration's first seed
 //! before any second seed), so a benchmark stopped half-way still has
@@ -51,8 +57,7 @@ use crate::scene::Scene;
 use anyhow::{anyhow, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::{BTreeMap, BTreeSet};
-use std::fs::{File, OpenOptions};
-use std::io::Write as _;
+use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -257,7 +262,11 @@ fn na_record(job: &Job, v: &Variant, matrix: &Matrix, error: String) -> RunRecor
         planner: job.planner.clone(),
         selector: job.selector.clone(),
         seed: job.seed,
-        time_limit_s: matrix.time_limit_s.unwrap_or(0.0),
+        // No limit (a huge one) is recorded as 0, as JSON has no infinity.
+        time_limit_s: matrix
+            .time_limit_s
+            .filter(|t| *t <= run::MAX_TIME_LIMIT_S)
+            .unwrap_or(0.0),
         group_params: v.group_params.clone(),
         status: "n/a".to_string(),
         max_iterations: matrix.max_iterations,
@@ -326,31 +335,58 @@ fn make(job: &Job, v: &Variant, matrix: &Matrix) -> (RunRecord, bool) {
 
 /// Opens the records file for appending; returns it with the records it
 /// already holds (when resuming) and warnings.
-fn open_records(path: &Path, resume: bool) -> Result<(File, Vec<RunRecord>, Vec<String>)> {
+///
+/// Resuming reads the file with [`results::read_records`]: an incomplete
+/// last line is dropped (its run is made again), damage anywhere else
+/// refuses the file. The file is then rewritten, through a temporary file
+/// ([`crate::atomic`]), to hold one record per run: the last of each
+/// [`RunKey`](results::RunKey), minus the `N/A` records of runs this
+/// benchmark asks for (`planned`), which are tried again and appended
+/// anew. So however often a benchmark is killed and resumed, its records
+/// hold every run once.
+fn open_records(
+    path: &Path,
+    resume: bool,
+    planned: &BTreeSet<results::RunKey>,
+) -> Result<(File, Vec<RunRecord>, Vec<String>)> {
     let mut warnings = Vec::new();
     let mut existing = Vec::new();
     if path.exists() {
         if resume {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            let complete = match text.rfind('\n') {
-                Some(i) => &text[..=i],
-                None => "",
-            };
-            if complete.len() < text.len() {
-                let f = OpenOptions::new()
-                    .write(true)
-                    .open(path)
-                    .with_context(|| format!("opening {}", path.display()))?;
-                f.set_len(complete.len() as u64)
-                    .with_context(|| format!("truncating {}", path.display()))?;
+            let name = path.display().to_string();
+            let read = results::load_records(path)
+                .context("cannot resume: only an incomplete last line can be dropped")?;
+            warnings.extend(read.torn_warning(&name));
+            let mut last: BTreeMap<results::RunKey, usize> = BTreeMap::new();
+            for (i, l) in read.lines.iter().enumerate() {
+                last.insert(l.record.key(), i);
+            }
+            let mut text = String::new();
+            let mut retried = 0;
+            for (i, l) in read.lines.iter().enumerate() {
+                let key = l.record.key();
+                if last.get(&key) != Some(&i) {
+                    continue;
+                }
+                if !l.record.is_run() && planned.contains(&key) {
+                    retried += 1;
+                    continue;
+                }
+                text.push_str(&l.text);
+                text.push('\n');
+                existing.push(l.record.clone());
+            }
+            let dropped = read.lines.len() - existing.len();
+            if dropped > 0 || read.torn.is_some() {
+                crate::atomic::write(path, &text)
+                    .with_context(|| format!("rewriting {}", path.display()))?;
+            }
+            if dropped > retried {
                 warnings.push(format!(
-                    "{}: dropped an incomplete last line ({} bytes)",
-                    path.display(),
-                    text.len() - complete.len()
+                    "{name}: {} older records of runs recorded again later were dropped",
+                    dropped - retried
                 ));
             }
-            existing = results::parse_records(complete, &path.display().to_string())?;
         } else if std::fs::metadata(path)
             .map(|m| m.len() > 0)
             .unwrap_or(false)
@@ -365,11 +401,8 @@ fn open_records(path: &Path, resume: bool) -> Result<(File, Vec<RunRecord>, Vec<
             ));
         }
     }
-    let file = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))?;
+    let file =
+        crate::atomic::open_append(path).with_context(|| format!("opening {}", path.display()))?;
     Ok((file, existing, warnings))
 }
 
@@ -396,7 +429,11 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
             }
         }
     }
-    let (file, existing, warnings) = open_records(&path, options.resume)?;
+    let planned: BTreeSet<results::RunKey> = jobs_all
+        .iter()
+        .map(|j| job_key(j, &variants[j.variant]))
+        .collect();
+    let (file, existing, warnings) = open_records(&path, options.resume, &planned)?;
     let done: BTreeSet<results::RunKey> = existing
         .iter()
         .filter(|r| r.is_run())
@@ -458,9 +495,10 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
                     Ok(w) => w,
                     Err(poisoned) => poisoned.into_inner(),
                 };
-                let written = line
-                    .map_err(anyhow::Error::from)
-                    .and_then(|l| w.0.write_all(l.as_bytes()).map_err(anyhow::Error::from));
+                // One whole line per write, flushed (see `crate::atomic`).
+                let written = line.map_err(anyhow::Error::from).and_then(|l| {
+                    crate::atomic::append_line(&mut w.0, &l).map_err(anyhow::Error::from)
+                });
                 if let Err(e) = written {
                     w.1.get_or_insert(e.context(format!("writing {}", path.display())));
                     stop.store(true, Ordering::Relaxed);

@@ -50,7 +50,8 @@ pub fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("drawing failed: {e}")
 }
 
-/// Draws `chart` twice, as `<stem>.svg` and `<stem>.png`.
+/// Draws `chart` twice, as `<stem>.svg` and `<stem>.png`, each written
+/// whole or not at all ([`crate::atomic`]).
 pub fn save_svg_png(stem: &Path, size: (u32, u32), chart: &impl Chart) -> Result<()> {
     init_fonts();
     if let Some(dir) = stem.parent() {
@@ -59,20 +60,21 @@ pub fn save_svg_png(stem: &Path, size: (u32, u32), chart: &impl Chart) -> Result
         }
     }
     let svg = stem.with_extension("svg");
+    let mut text = String::new();
     {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         chart.draw(&root)?;
         root.present()
-            .map_err(|e| anyhow!("writing {}: {e}", svg.display()))?;
+            .map_err(|e| anyhow!("drawing {}: {e}", svg.display()))?;
     }
+    crate::atomic::write(&svg, text).with_context(|| format!("writing {}", svg.display()))?;
     let png = stem.with_extension("png");
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
+    crate::atomic::write_with(&png, |tmp| {
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         chart.draw(&root)?;
         root.present()
-            .map_err(|e| anyhow!("writing {}: {e}", png.display()))?;
-    }
-    Ok(())
+            .map_err(|e| anyhow!("writing {}: {e}", png.display()))
+    })
 }

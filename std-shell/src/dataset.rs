@@ -458,17 +458,18 @@ impl Table {
         Ok(())
     }
 
-    /// Writes header and rows to `path`, replacing the file.
+    /// Writes header and rows to `path`, replacing the file whole (a
+    /// killed run leaves the previous file, see [`crate::atomic`]).
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
-        let f =
-            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mut w = std::io::BufWriter::new(f);
+        let mut w = crate::atomic::AtomicFile::create(path)
+            .with_context(|| format!("creating {}", path.display()))?;
         writeln!(w, "{}", self.header())?;
         self.write_rows(&mut w)?;
-        w.flush()?;
+        w.commit()
+            .with_context(|| format!("writing {}", path.display()))?;
         Ok(())
     }
 }
@@ -864,7 +865,9 @@ pub fn append_tree<S: Labeled>(
 }
 
 /// Appends `table`'s rows to `path`, writing the header if the file is new
-/// or empty and checking it otherwise.
+/// or empty and checking it otherwise. The file is rewritten through a
+/// temporary file ([`crate::atomic`]), so it holds all the new rows or
+/// none of them.
 pub fn append_rows(path: &Path, table: &Table) -> anyhow::Result<usize> {
     let existing = match std::fs::File::open(path) {
         Ok(f) => {
@@ -889,18 +892,39 @@ pub fn append_rows(path: &Path, table: &Table) -> anyhow::Result<usize> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(f);
+    // The old rows, then the new ones, into a temporary file renamed over
+    // the old one: a run killed while recording leaves the file as it was,
+    // never with a torn last row that `l4kde train` would refuse.
+    let mut w = crate::atomic::AtomicFile::create(path)
+        .with_context(|| format!("creating {}", path.display()))?;
     if need_header {
         writeln!(w, "{header}")?;
+    } else {
+        let mut old =
+            std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+        let copied = std::io::copy(&mut old, &mut w)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if copied > 0 && !ends_with_newline(path)? {
+            w.write_all(b"\n")?;
+        }
     }
     table.write_rows(&mut w)?;
-    w.flush()?;
+    w.commit()
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(table.rows())
+}
+
+/// `true` when the file's last byte is a newline.
+fn ends_with_newline(path: &Path) -> anyhow::Result<bool> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    if f.seek(SeekFrom::End(0))? == 0 {
+        return Ok(true);
+    }
+    f.seek(SeekFrom::End(-1))?;
+    let mut last = [0u8; 1];
+    f.read_exact(&mut last)?;
+    Ok(last[0] == b'\n')
 }
 
 #[cfg(test)]

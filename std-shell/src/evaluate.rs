@@ -514,7 +514,7 @@ fn planner_queries(
 }
 
 /// Draws predicted vs true cost (held-out pairs and planner node–sample
-/// pairs) with the diagonal, as PNG.
+/// pairs) with the diagonal, as PNG (written whole or not at all).
 pub fn scatter_png(path: &Path, report: &EvaluateReport) -> anyhow::Result<()> {
     register_font();
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -528,7 +528,12 @@ pub fn scatter_png(path: &Path, report: &EvaluateReport) -> anyhow::Result<()> {
             .filter(|p| p.0.is_finite() && p.1.is_finite())
     };
     let hi = all().map(|p| p.0.max(p.1)).fold(1.0f32, f32::max) * 1.03;
-    let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
+    crate::atomic::write_with(path, |tmp| draw_scatter(tmp, path, report, hi))
+}
+
+/// Draws the scatter plot into `tmp` (named `path` in errors).
+fn draw_scatter(tmp: &Path, path: &Path, report: &EvaluateReport, hi: f32) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(tmp, (800, 800)).into_drawing_area();
     let e = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("plotting {}: {e:?}", path.display());
     root.fill(&WHITE).map_err(e)?;
     let title = format!(

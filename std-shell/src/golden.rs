@@ -47,9 +47,10 @@ pub fn golden_bytes(mlp: &Mlp<'_>, inputs: &[FeatureVec]) -> Vec<u8> {
     bytes
 }
 
-/// Writes the golden file for `mlp` on `inputs` to `path`.
+/// Writes the golden file for `mlp` on `inputs` to `path` (whole or not
+/// at all, see [`crate::atomic`]).
 pub fn write(path: &std::path::Path, mlp: &Mlp<'_>, inputs: &[FeatureVec]) -> std::io::Result<()> {
-    std::fs::write(path, golden_bytes(mlp, inputs))
+    crate::atomic::write(path, golden_bytes(mlp, inputs))
 }
 
 #[cfg(test)]

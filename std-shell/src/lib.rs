@@ -3,6 +3,8 @@
 //! The std shell around [`l4kde_core`]: scene files, the planning CLI,
 //! datasets, training, quantisation, benchmarks and pictures.
 //!
+//! * [`atomic`]: crash-safe output files (a temporary file renamed into
+//!   place; whole-line appends);
 //! * [`scene`]: TOML scene files → a validated core problem, with errors
 //!   that name the file, the line and the field;
 //! * [`run`]: one planning run (planner and selector chosen by name, a
@@ -21,6 +23,7 @@
 
 #![deny(missing_docs)]
 
+pub mod atomic;
 pub mod bench;
 pub mod charts;
 pub mod dataset;

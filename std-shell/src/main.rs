@@ -246,7 +246,7 @@ fn plan(args: PlanArgs) -> Result<()> {
     }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&outcome.result)?;
-        std::fs::write(path, text + "\n")
+        l4kde::atomic::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
         outln!("wrote {}", path.display());
     }
@@ -405,7 +405,7 @@ fn train_network(a: TrainArgs) -> Result<()> {
     let text = serde_json::to_string_pretty(&s)?;
     outln!("{text}");
     if let Some(path) = &a.json {
-        std::fs::write(path, text + "\n")
+        l4kde::atomic::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
@@ -463,7 +463,7 @@ fn evaluate_network(a: EvaluateArgs) -> Result<()> {
     let text = serde_json::to_string_pretty(&report)?;
     outln!("{text}");
     if let Some(path) = &a.json {
-        std::fs::write(path, text + "\n")
+        l4kde::atomic::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
         outln!("wrote {}", path.display());
     }

@@ -165,7 +165,18 @@ pub fn parse_assignment(s: &str) -> Result<(String, f64), String> {
             .parse()
             .map_err(|_| format!("`{v}` is not a number (in `{s}`)"))?,
     };
+    if !value.is_finite() {
+        return Err(format!(
+            "`{}` is not allowed: NaN and infinities are not parameter values (in `{s}`)",
+            value_text(s)
+        ));
+    }
     Ok((name.to_string(), value))
+}
+
+/// The value part of `name=value`.
+fn value_text(s: &str) -> &str {
+    s.split_once('=').map_or(s, |(_, v)| v.trim())
 }
 
 #[cfg(test)]
@@ -195,5 +206,14 @@ mod tests {
         assert!(parse_assignment("turn_rate").is_err());
         assert!(parse_assignment("=1").is_err());
         assert!(parse_assignment("a=b").is_err());
+        for bad in [
+            "turn_rate=nan",
+            "turn_rate=inf",
+            "turn_rate=-inf",
+            "x=1e999",
+        ] {
+            let e = parse_assignment(bad).unwrap_err();
+            assert!(e.contains("NaN and infinities"), "{bad}: {e}");
+        }
     }
 }

@@ -48,7 +48,24 @@ pub fn loss_curve_png(path: &Path, history: &[EpochRecord], title: &str) -> anyh
     } else {
         (1e-6, 1.0)
     };
-    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
+    crate::atomic::write_with(path, |tmp| {
+        draw_loss_curve(tmp, path, train, val, t_max, lo, hi, title)
+    })
+}
+
+/// Draws the loss curve into `tmp` (named `path` in errors).
+#[allow(clippy::too_many_arguments)]
+fn draw_loss_curve(
+    tmp: &Path,
+    path: &Path,
+    train: Vec<(f64, f64)>,
+    val: Vec<(f64, f64)>,
+    t_max: f64,
+    lo: f64,
+    hi: f64,
+    title: &str,
+) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(tmp, (800, 500)).into_drawing_area();
     let e = |e: DrawingAreaErrorKind<_>| anyhow!("plotting {}: {e:?}", path.display());
     root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(&root)

@@ -333,21 +333,32 @@ impl Picture {
     }
 
     /// Writes the picture as SVG, `width` pixels wide.
+    /// The file appears whole or not at all ([`crate::atomic`]).
     pub fn write_svg(&self, path: &Path, width: u32) -> Result<(), String> {
         let size = self.size(width);
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        self.draw(&root, size).map_err(|e| e.to_string())?;
-        root.present()
+        let mut text = String::new();
+        {
+            let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+            self.draw(&root, size).map_err(|e| e.to_string())?;
+            root.present()
+                .map_err(|e| format!("cannot draw {}: {e}", path.display()))?;
+        }
+        crate::atomic::write(path, text)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 
     /// Writes the picture as PNG, `width` pixels wide.
+    /// The file appears whole or not at all ([`crate::atomic`]).
     pub fn write_png(&self, path: &Path, width: u32) -> Result<(), String> {
         let size = self.size(width);
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        self.draw(&root, size).map_err(|e| e.to_string())?;
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        crate::atomic::write_with(path, |tmp| {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            self.draw(&root, size)
+                .map_err(|e| anyhow::anyhow!("drawing failed: {e}"))?;
+            root.present()
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+        })
+        .map_err(|e| format!("{e:#}"))
     }
 
     /// Pixel size for a given width, keeping the world's aspect ratio (a

@@ -198,26 +198,119 @@ fn fmt_num(v: f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
-/// Reads a JSON Lines file of records; a bad line is reported with its number.
-pub fn load_records(path: &Path) -> Result<Vec<RunRecord>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    parse_records(&text, &path.display().to_string())
+/// One line of a records file that holds a record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordLine {
+    /// 1-based line number.
+    pub line: usize,
+    /// The line's text, without its newline.
+    pub text: String,
+    /// The record it holds.
+    pub record: RunRecord,
 }
 
-/// Parses JSON Lines text of records; `name` names it in errors
-/// (`NAME:LINE: not a benchmark record`). Blank lines are skipped.
-pub fn parse_records(text: &str, name: &str) -> Result<Vec<RunRecord>> {
-    let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        if line.trim().is_empty() {
+/// A records file as read by [`read_records`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecordsRead {
+    /// Every record, in file order.
+    pub lines: Vec<RecordLine>,
+    /// The incomplete last line that was dropped: its line number and its
+    /// length in bytes.
+    pub torn: Option<(usize, usize)>,
+}
+
+impl RecordsRead {
+    /// The records, in file order.
+    pub fn records(&self) -> Vec<RunRecord> {
+        self.lines.iter().map(|l| l.record.clone()).collect()
+    }
+
+    /// A warning about the dropped last line, if one was dropped; `name`
+    /// names the file.
+    pub fn torn_warning(&self, name: &str) -> Option<String> {
+        self.torn.map(|(line, bytes)| {
+            format!(
+                "{name}:{line}: dropped an incomplete last line ({bytes} bytes, left by a run that was killed while writing it); its run is made again on --resume"
+            )
+        })
+    }
+}
+
+/// Most bytes a records file may have (a record is about 1 KiB, so this
+/// is about a million runs).
+pub const MAX_RECORDS_BYTES: u64 = 1 << 30;
+
+/// Reads a JSON Lines file of records (see [`read_records`]).
+pub fn load_records(path: &Path) -> Result<RecordsRead> {
+    let len = std::fs::metadata(path)
+        .with_context(|| format!("reading {}", path.display()))?
+        .len();
+    if len > MAX_RECORDS_BYTES {
+        bail!(
+            "{}: {len} bytes is more than a records file may have ({MAX_RECORDS_BYTES})",
+            path.display()
+        );
+    }
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    read_records(&bytes, &path.display().to_string())
+}
+
+/// Parses a records file: one JSON [`RunRecord`] per line, each line ended
+/// by a newline; `name` names the file in errors (`NAME:LINE: not a
+/// benchmark record: ...`). Blank lines are skipped.
+///
+/// A benchmark appends each record with its newline in one write, so a
+/// process killed while writing leaves at worst a last line without its
+/// newline. Such a line, whatever it holds, is dropped and reported in
+/// [`RecordsRead::torn`]; a line that is not a record anywhere else (or
+/// not UTF-8) is damage, and refuses the whole file with its line number.
+///
+/// ```
+/// use l4kde::results::{read_records, RunRecord};
+/// let line = serde_json::to_string(&RunRecord::default()).unwrap();
+/// let text = format!("{line}\n{}", &line[..10]);
+/// let read = read_records(text.as_bytes(), "runs.jsonl").unwrap();
+/// assert_eq!((read.lines.len(), read.torn), (1, Some((2, 10))));
+/// let damaged = format!("{}\n{line}\n", &line[..10]);
+/// let e = read_records(damaged.as_bytes(), "runs.jsonl").unwrap_err();
+/// assert!(format!("{e:#}").starts_with("runs.jsonl:1: not a benchmark record"));
+/// ```
+pub fn read_records(bytes: &[u8], name: &str) -> Result<RecordsRead> {
+    let mut out = RecordsRead::default();
+    let mut rest = bytes;
+    let mut number = 0;
+    while !rest.is_empty() {
+        number += 1;
+        let Some(end) = rest.iter().position(|&b| b == b'\n') else {
+            // The last line has no newline: a torn write.
+            if !rest.iter().all(u8::is_ascii_whitespace) {
+                out.torn = Some((number, rest.len()));
+            }
+            break;
+        };
+        let raw = &rest[..end];
+        rest = &rest[end + 1..];
+        let text = std::str::from_utf8(raw)
+            .map_err(|e| anyhow::anyhow!("{name}:{number}: not a benchmark record: {e}"))?;
+        let text = text.strip_suffix('\r').unwrap_or(text);
+        if text.trim().is_empty() {
             continue;
         }
-        let r: RunRecord = serde_json::from_str(line)
-            .with_context(|| format!("{name}:{}: not a benchmark record", i + 1))?;
-        out.push(r);
+        let record: RunRecord = serde_json::from_str(text)
+            .with_context(|| format!("{name}:{number}: not a benchmark record"))?;
+        out.lines.push(RecordLine {
+            line: number,
+            text: text.to_string(),
+            record,
+        });
     }
     Ok(out)
+}
+
+/// Parses JSON Lines text of records ([`read_records`]), dropping an
+/// incomplete last line.
+pub fn parse_records(text: &str, name: &str) -> Result<Vec<RunRecord>> {
+    read_records(text.as_bytes(), name).map(|r| r.records())
 }
 
 /// Summary statistics of one cell: a configuration within a group.
@@ -873,7 +966,7 @@ pub fn write_ompl_logs(records: &[RunRecord], dir: &Path) -> Result<Vec<std::pat
             s.push_str(".\n");
         }
         let path = dir.join(format!("{}.log", slug(&g)));
-        std::fs::write(&path, s).with_context(|| format!("writing {}", path.display()))?;
+        crate::atomic::write(&path, s).with_context(|| format!("writing {}", path.display()))?;
         written.push(path);
     }
     Ok(written)
@@ -1066,5 +1159,40 @@ mod tests {
         let e = format!("{:#}", load_records(&path).unwrap_err());
         assert!(e.contains(":1: not a benchmark record"), "{e}");
         std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn only_a_last_line_without_its_newline_is_dropped() {
+        let r = serde_json::to_string(&rec("rrt", "euclidean", 1, Some(0.1))).unwrap();
+        let whole = format!("{r}\n\n{r}\n");
+        let read = read_records(whole.as_bytes(), "f").unwrap();
+        assert_eq!(read.lines.len(), 2);
+        assert_eq!((read.lines[1].line, read.torn), (3, None));
+        assert_eq!(read.lines[1].text, r);
+        // Torn anywhere inside the line, even inside a multi-byte character.
+        let with_omega = format!("{r}\n{}", r.replace("\"rrt\"", "\"rrtΩ\""));
+        let cut = with_omega.find('Ω').unwrap() + 1;
+        for end in [r.len() + 2, cut, with_omega.len()] {
+            let read = read_records(&with_omega.as_bytes()[..end], "f").unwrap();
+            assert_eq!(read.lines.len(), 1, "cut at {end}");
+            assert_eq!(read.torn, Some((2, end - r.len() - 1)));
+            assert!(read.torn_warning("f").unwrap().starts_with("f:2: dropped"));
+        }
+        // Damage before the last line, or a broken line with its newline.
+        let e = read_records(format!("{}\n{r}\n", &r[..9]).as_bytes(), "f").unwrap_err();
+        assert!(
+            format!("{e:#}").starts_with("f:1: not a benchmark record"),
+            "{e:#}"
+        );
+        let e = read_records(format!("{r}\n{}\n", &r[..9]).as_bytes(), "f").unwrap_err();
+        assert!(
+            format!("{e:#}").starts_with("f:2: not a benchmark record"),
+            "{e:#}"
+        );
+        let e = read_records(b"\xff\xfe\n", "f").unwrap_err();
+        assert!(
+            format!("{e:#}").starts_with("f:1: not a benchmark record"),
+            "{e:#}"
+        );
     }
 }

@@ -58,6 +58,9 @@ pub const DEFAULT_CAPACITY: usize = 200_000;
 pub const MAX_CAPACITY: usize = 50_000_000;
 /// Time limit when neither a time limit nor an iteration limit is given, in s.
 pub const DEFAULT_TIME_LIMIT_S: f64 = 10.0;
+/// Time limits above this many seconds (about 31.7 years), and `inf`,
+/// mean "no time limit".
+pub const MAX_TIME_LIMIT_S: f64 = 1e9;
 /// Slots of AO-EST's density count table.
 pub const AO_EST_COUNTS: usize = 65_536;
 /// Slots of AO-EST's extension cache.
@@ -565,16 +568,8 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
             options.capacity
         )));
     }
-    let time_limit = match (options.time_limit_s, options.max_iterations) {
-        (Some(t), _) if !(t.is_finite() && t > 0.0) => {
-            return Err(RunError::Options(format!(
-                "--time-limit must be a positive number of seconds (got {t})"
-            )))
-        }
-        (Some(t), _) => Some(Duration::from_secs_f64(t)),
-        (None, None) => Some(Duration::from_secs_f64(DEFAULT_TIME_LIMIT_S)),
-        (None, Some(_)) => None,
-    };
+    let time_limit = time_limit(options.time_limit_s, options.max_iterations)
+        .map_err(|m| RunError::Options(format!("--time-limit {m}")))?;
     if !PLANNERS.contains(&planner.as_str()) {
         return Err(RunError::UnknownPlanner {
             name: planner,
@@ -606,6 +601,40 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
         SceneProblem::Dubins(problem) => with_selector(&problem, &mut ctx),
         SceneProblem::Pendulum(problem) => with_selector(&problem, &mut ctx),
         SceneProblem::Trailer(problem) => with_selector(&problem, &mut ctx),
+    }
+}
+
+/// The wall-clock budget of a run from `--time-limit` seconds:
+///
+/// * NaN, zero or a negative number is refused (the message says why);
+/// * more than [`MAX_TIME_LIMIT_S`] (`1e20`, `inf`) is no limit at all;
+/// * without a time limit the run gets [`DEFAULT_TIME_LIMIT_S`], unless it
+///   has an iteration budget.
+///
+/// ```
+/// use l4kde::run::time_limit;
+/// use std::time::Duration;
+/// assert_eq!(time_limit(Some(2.5), None), Ok(Some(Duration::from_millis(2500))));
+/// assert_eq!(time_limit(Some(1e20), None), Ok(None));
+/// assert_eq!(time_limit(Some(f64::INFINITY), Some(10)), Ok(None));
+/// assert_eq!(time_limit(None, Some(10)), Ok(None));
+/// assert!(time_limit(Some(f64::NAN), None).unwrap_err().contains("NaN"));
+/// assert!(time_limit(Some(-1.0), None).is_err());
+/// ```
+pub fn time_limit(
+    seconds: Option<f64>,
+    max_iterations: Option<u64>,
+) -> Result<Option<Duration>, String> {
+    match seconds {
+        Some(t) if t.is_nan() => Err("must be a number of seconds, not NaN".into()),
+        Some(t) if t <= 0.0 => Err(format!(
+            "must be a positive number of seconds (got {t}); give a huge one (or `inf`) for no limit"
+        )),
+        Some(t) if t > MAX_TIME_LIMIT_S => Ok(None),
+        // Finite and at most 1e9 s: always representable.
+        Some(t) => Ok(Duration::try_from_secs_f64(t).ok()),
+        None if max_iterations.is_some() => Ok(None),
+        None => Ok(Some(Duration::from_secs_f64(DEFAULT_TIME_LIMIT_S))),
     }
 }
 

@@ -47,6 +47,11 @@
 //!
 //! A [`SceneError`] prints as `FILE:LINE: field `PATH`: MESSAGE`.
 //!
+//! Every number is stored as an `f32`: NaN and infinities (which TOML
+//! allows, as `nan` and `inf`) and floats beyond `f32::MAX` are refused in
+//! pass 1, before any value is used. A scene file may have at most
+//! [`MAX_SCENE_BYTES`] bytes and [`MAX_OBSTACLES`] obstacles.
+//!
 //! # Systems
 //!
 //! [`SystemSpec`] is an enum over systems with their resolved parameters.
@@ -152,6 +157,14 @@ impl SystemSpec {
     /// Sets one numeric parameter by name (type checked; ranges are
     /// checked when the scene is validated).
     pub fn set_param(&mut self, name: &str, value: f64) -> Result<(), String> {
+        if !value.is_finite() {
+            return Err(format!("NaN and infinities are not allowed (got {value})"));
+        }
+        if value.abs() > f64::from(f32::MAX) {
+            return Err(format!(
+                "{value} is out of range: system parameters are 32-bit floats"
+            ));
+        }
         self.set_value(name, params::number(value))
     }
 
@@ -322,41 +335,107 @@ struct PlannerDoc {
 // ---------------------------------------------------------------------------
 // The line table (pass 1).
 
-/// 1-based line of a byte offset.
-fn line_of(src: &str, offset: usize) -> usize {
-    let end = offset.min(src.len());
-    src.as_bytes()[..end]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
+/// The byte offsets where lines start, to turn an offset into a line
+/// number in `O(log n)` (counting newlines for each of the many fields of
+/// a big scene would be quadratic).
+struct Lines(Vec<usize>);
+
+impl Lines {
+    fn of(src: &str) -> Lines {
+        let mut starts = vec![0];
+        starts.extend(
+            src.bytes()
+                .enumerate()
+                .filter(|(_, b)| *b == b'\n')
+                .map(|(i, _)| i + 1),
+        );
+        Lines(starts)
+    }
+
+    /// 1-based line of a byte offset.
+    fn line(&self, offset: usize) -> usize {
+        self.0.partition_point(|&start| start <= offset)
+    }
 }
 
-fn record_lines(src: &str, prefix: &str, table: &DeTable<'_>, out: &mut BTreeMap<String, usize>) {
+/// 1-based line of a byte offset.
+fn line_of(src: &str, offset: usize) -> usize {
+    Lines::of(src).line(offset.min(src.len()))
+}
+
+fn record_lines(src: &Lines, prefix: &str, table: &DeTable<'_>, out: &mut BTreeMap<String, usize>) {
     for (key, value) in table.iter() {
         let path = if prefix.is_empty() {
             key.get_ref().to_string()
         } else {
             format!("{prefix}.{}", key.get_ref())
         };
-        out.insert(path.clone(), line_of(src, key.span().start));
+        out.insert(path.clone(), src.line(key.span().start));
         record_value(src, &path, value.get_ref(), out);
     }
 }
 
-fn record_value(src: &str, path: &str, value: &DeValue<'_>, out: &mut BTreeMap<String, usize>) {
+fn record_value(src: &Lines, path: &str, value: &DeValue<'_>, out: &mut BTreeMap<String, usize>) {
     match value {
         DeValue::Table(t) => record_lines(src, path, t, out),
         DeValue::Array(items) => {
             for (i, item) in items.iter().enumerate() {
                 let p = format!("{path}[{i}]");
-                out.insert(p.clone(), line_of(src, item.span().start));
+                out.insert(p.clone(), src.line(item.span().start));
                 record_value(src, &p, item.get_ref(), out);
             }
         }
         _ => {}
     }
 }
+
+/// The first number in `table` that a scene cannot hold: a NaN or an
+/// infinity (`nan`, `inf` are valid TOML), or a float beyond the range of
+/// `f32`, which every scene value is stored in (`1e39` would silently
+/// become an infinity). Returns (field path, byte offset, message).
+fn bad_number(prefix: &str, table: &DeTable<'_>) -> Option<(String, usize, String)> {
+    for (key, value) in table.iter() {
+        let path = if prefix.is_empty() {
+            key.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", key.get_ref())
+        };
+        if let Some(bad) = bad_value(&path, value) {
+            return Some(bad);
+        }
+    }
+    None
+}
+
+fn bad_value(path: &str, value: &toml::Spanned<DeValue<'_>>) -> Option<(String, usize, String)> {
+    match value.get_ref() {
+        DeValue::Table(t) => bad_number(path, t),
+        DeValue::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, item)| bad_value(&format!("{path}[{i}]"), item)),
+        DeValue::Float(f) => {
+            let text = f.as_str();
+            let message = match text.parse::<f64>() {
+                Ok(v) if v.is_nan() || v.is_infinite() => {
+                    format!("NaN and infinities are not allowed (got `{text}`)")
+                }
+                Ok(v) if v.abs() > f64::from(f32::MAX) => format!(
+                    "`{text}` is out of range: scene numbers are 32-bit floats, at most {:e} in magnitude",
+                    f32::MAX
+                ),
+                _ => return None,
+            };
+            Some((path.to_string(), value.span().start, message))
+        }
+        _ => None,
+    }
+}
+
+/// Most bytes a scene file may have.
+pub const MAX_SCENE_BYTES: usize = 16 << 20;
+/// Most obstacles a scene may have (every collision check visits each).
+pub const MAX_OBSTACLES: usize = 100_000;
 
 /// The line of `field` or of its nearest recorded ancestor.
 fn lookup(lines: &BTreeMap<String, usize>, field: &str) -> Option<usize> {
@@ -385,12 +464,23 @@ impl Scene {
     /// frees the start).
     pub fn load_with(path: &Path, sets: &[(String, f64)]) -> Result<Scene, SceneError> {
         let file = path.display().to_string();
-        let src = std::fs::read_to_string(path).map_err(|e| SceneError {
+        let fail = |message: String| SceneError {
             file: file.clone(),
             line: None,
             field: None,
-            message: format!("cannot read the scene file: {e}"),
-        })?;
+            message,
+        };
+        // Refuse a huge file before reading it.
+        let len = std::fs::metadata(path)
+            .map_err(|e| fail(format!("cannot read the scene file: {e}")))?
+            .len();
+        if len > MAX_SCENE_BYTES as u64 {
+            return Err(fail(format!(
+                "the scene file has {len} bytes, more than the {MAX_SCENE_BYTES} a scene may have"
+            )));
+        }
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| fail(format!("cannot read the scene file: {e}")))?;
         Scene::parse_with(&src, &file, sets)
     }
 
@@ -418,6 +508,17 @@ impl Scene {
     /// [`Scene::parse`] with system parameter overrides applied before the
     /// scene is validated (see [`Scene::load_with`]).
     pub fn parse_with(src: &str, file: &str, sets: &[(String, f64)]) -> Result<Scene, SceneError> {
+        if src.len() > MAX_SCENE_BYTES {
+            return Err(SceneError {
+                file: file.to_string(),
+                line: None,
+                field: None,
+                message: format!(
+                    "the scene file has {} bytes, more than the {MAX_SCENE_BYTES} a scene may have",
+                    src.len()
+                ),
+            });
+        }
         let mut scene = Scene::build(src, file)?;
         for (name, value) in sets {
             let field = format!("params.{name}");
@@ -456,7 +557,10 @@ impl Scene {
             )
         })?;
         let mut lines = BTreeMap::new();
-        record_lines(src, "", root.get_ref(), &mut lines);
+        record_lines(&Lines::of(src), "", root.get_ref(), &mut lines);
+        if let Some((field, offset, message)) = bad_number("", root.get_ref()) {
+            return Err(fail(Some(line_of(src, offset)), Some(field), message));
+        }
 
         // Pass 2: structure and types.
         let de = toml::de::Deserializer::from(root);
@@ -495,6 +599,15 @@ impl Scene {
             })?;
         }
 
+        if doc.world.obstacles.len() > MAX_OBSTACLES {
+            return Err(at(
+                "world.obstacles",
+                format!(
+                    "{} obstacles are more than the {MAX_OBSTACLES} a scene may have",
+                    doc.world.obstacles.len()
+                ),
+            ));
+        }
         let obstacles = doc
             .world
             .obstacles
@@ -1135,6 +1248,59 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "t.toml:7: field `goal.radius`: missing (required)"
+        );
+    }
+
+    #[test]
+    fn nan_infinities_and_huge_floats_are_named_where_they_are() {
+        for (from, to, expected) in [
+            (
+                "turn_rate = 0.8",
+                "turn_rate = nan",
+                "s.toml:3: field `params.turn_rate`: NaN and infinities are not allowed (got `nan`)",
+            ),
+            (
+                "radius = 0.5",
+                "radius = +inf",
+                "s.toml:14: field `goal.radius`: NaN and infinities are not allowed (got `+inf`)",
+            ),
+            (
+                "center = [5, 5]",
+                "center = [5, -nan]",
+                "s.toml:8: field `world.obstacles[0].circle.center[1]`: NaN and infinities are not allowed (got `-nan`)",
+            ),
+            (
+                "max = [10, 10]",
+                "max = [10, 4e38]",
+                "s.toml:6: field `world.max[1]`: `4e38` is out of range: scene numbers are 32-bit floats, at most 3.4028235e38 in magnitude",
+            ),
+        ] {
+            assert!(SCENE.contains(from), "{from}");
+            let e = Scene::parse(&SCENE.replace(from, to), "s.toml").unwrap_err();
+            assert_eq!(e.to_string(), expected);
+        }
+        let mut s = Scene::parse(SCENE, "s.toml").unwrap();
+        let e = s.set_param("turn_rate", f64::NAN).unwrap_err();
+        assert!(
+            e.to_string().contains("NaN and infinities are not allowed"),
+            "{e}"
+        );
+        let e = s.set_param("turn_rate", 1e300).unwrap_err();
+        assert!(e.to_string().contains("out of range"), "{e}");
+    }
+
+    #[test]
+    fn too_many_obstacles_or_bytes_are_refused_by_name() {
+        let many = "{ circle = { center = [5, 5], radius = 1 } },\n".repeat(MAX_OBSTACLES + 1);
+        let text = SCENE.replace("  { circle = { center = [5, 5], radius = 1 } },\n", &many);
+        let e = Scene::parse(&text, "s.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("world.obstacles"));
+        assert!(e.message.contains("more than the 100000"), "{e}");
+        let huge = format!("{SCENE}#{}\n", "x".repeat(MAX_SCENE_BYTES));
+        let e = Scene::parse(&huge, "s.toml").unwrap_err();
+        assert!(
+            e.to_string().starts_with("s.toml: the scene file has"),
+            "{e}"
         );
     }
 

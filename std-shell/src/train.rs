@@ -857,15 +857,15 @@ pub struct TrainSummary {
     pub curve_png: PathBuf,
 }
 
-/// Writes the loss curve as CSV: `epoch,wall_s,train_loss,val_loss`.
+/// Writes the loss curve as CSV: `epoch,wall_s,train_loss,val_loss`
+/// (whole or not at all).
 pub fn write_curve_csv(path: &Path, history: &[EpochRecord]) -> anyhow::Result<()> {
     use anyhow::Context;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let mut f = std::io::BufWriter::new(
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
-    );
+    let mut f = crate::atomic::AtomicFile::create(path)
+        .with_context(|| format!("creating {}", path.display()))?;
     writeln!(f, "epoch,wall_s,train_loss,val_loss")?;
     for r in history {
         writeln!(
@@ -874,7 +874,8 @@ pub fn write_curve_csv(path: &Path, history: &[EpochRecord]) -> anyhow::Result<(
             r.epoch, r.wall_s, r.train_loss, r.val_loss
         )?;
     }
-    f.flush()?;
+    f.commit()
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
@@ -965,8 +966,11 @@ pub fn train_dataset<S: Labeled>(
     if let Some(dir) = opts.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    std::fs::write(&opts.out, &bytes).with_context(|| format!("writing {}", opts.out.display()))?;
-    std::fs::write(&float_json, serde_json::to_string(&float)? + "\n")
+    // Each file is replaced whole (`crate::atomic`): a run killed here
+    // leaves every previous file intact or already replaced, never half.
+    crate::atomic::write(&opts.out, &bytes)
+        .with_context(|| format!("writing {}", opts.out.display()))?;
+    crate::atomic::write(&float_json, serde_json::to_string(&float)? + "\n")
         .with_context(|| format!("writing {}", float_json.display()))?;
     crate::golden::write(&golden_path, &mlp, &golden)
         .with_context(|| format!("writing {}", golden_path.display()))?;

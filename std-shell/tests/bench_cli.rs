@@ -214,6 +214,110 @@ fn a_resumed_bench_reruns_only_the_missing_runs() {
     );
 }
 
+/// Every key of the records file at `out`, checked to appear once.
+fn keys_once(out: &Path) -> BTreeMap<RunKey, RunRecord> {
+    let rs = records(out);
+    let n = rs.len();
+    let keys: BTreeMap<RunKey, RunRecord> = rs.into_iter().map(|r| (r.key(), r)).collect();
+    assert_eq!(keys.len(), n, "a run is recorded twice");
+    keys
+}
+
+/// The finding: resuming a finished bench appended its N/A records (AO-EST
+/// with the learned selector) again, once per resume.
+#[test]
+fn resuming_never_records_a_run_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = bench_file(dir.path(), "\"ao-est\"", "\"euclidean\", \"learned\"");
+    let out = dir.path().join("out");
+    let o = out.display().to_string();
+    let f = file.display().to_string();
+    ok(&["bench", &f, "--out", &o, "--jobs", "2"]);
+    let first = keys_once(&out);
+    assert_eq!(first.len(), 12);
+    assert_eq!(first.values().filter(|r| r.error.is_some()).count(), 6);
+    for _ in 0..2 {
+        let stdout = ok(&["bench", &f, "--out", &o, "--resume"]);
+        // The N/A runs are tried again, in place of their old records.
+        assert!(
+            stdout.contains("12 runs in the bench: 6 already done, 6 made now (6 N/A)"),
+            "{stdout}"
+        );
+        let again = keys_once(&out);
+        assert_eq!(again.len(), 12);
+        assert_eq!(
+            digests(&again.into_values().collect::<Vec<_>>()),
+            digests(&first.clone().into_values().collect::<Vec<_>>())
+        );
+    }
+    // Duplicates left by an older version are compacted on resume.
+    let path = out.join("runs.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, format!("{text}{text}")).unwrap();
+    let stdout = ok(&["bench", &f, "--out", &o, "--resume"]);
+    assert!(
+        stdout.contains("older records of runs recorded again later were dropped"),
+        "{stdout}"
+    );
+    assert_eq!(keys_once(&out).len(), 12);
+}
+
+/// The finding: a records file whose last line was torn was refused as a
+/// whole. A torn last line is dropped (and its run made again); damage
+/// anywhere else is refused with its line, and the file is left alone.
+#[test]
+fn a_torn_last_line_is_dropped_and_damage_elsewhere_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = bench_file(dir.path(), "\"rrt\"", "\"euclidean\"");
+    let out = dir.path().join("out");
+    let o = out.display().to_string();
+    let f = file.display().to_string();
+    ok(&["bench", &f, "--out", &o, "--jobs", "2"]);
+    let path = out.join("runs.jsonl");
+    let full = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = full.lines().collect();
+    assert_eq!(lines.len(), 6);
+
+    // Torn inside the last record: the report still reads the rest...
+    let torn = format!("{}\n{}", lines[..5].join("\n"), &lines[5][..40]);
+    std::fs::write(&path, &torn).unwrap();
+    let stdout = ok(&["bench", "--report-only", "--out", &o]);
+    assert!(
+        stdout.contains("runs.jsonl:6: dropped an incomplete last line (40 bytes"),
+        "{stdout}"
+    );
+    // ...and a resume makes that run again.
+    let stdout = ok(&["bench", &f, "--out", &o, "--resume"]);
+    assert!(
+        stdout.contains("6 runs in the bench: 5 already done, 1 made now"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("runs.jsonl:6: dropped an incomplete last line"),
+        "{stdout}"
+    );
+    assert_eq!(keys_once(&out).len(), 6);
+    assert!(std::fs::read_to_string(&path).unwrap().ends_with('\n'));
+
+    // A damaged line in the middle is named, and nothing is changed.
+    let damaged = format!(
+        "{}\n{}\n{}\n",
+        lines[..2].join("\n"),
+        &lines[2][..40],
+        lines[3..].join("\n")
+    );
+    std::fs::write(&path, &damaged).unwrap();
+    for args in [
+        vec!["bench", &f, "--out", &o, "--resume"],
+        vec!["bench", "--report-only", "--out", &o],
+    ] {
+        let e = refused(&args);
+        assert!(e.contains("runs.jsonl:3: not a benchmark record"), "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), damaged);
+}
+
 #[test]
 fn bad_bench_files_name_the_file_line_and_field() {
     let dir = tempfile::tempdir().unwrap();

@@ -91,7 +91,40 @@ fn malformed_scenes_name_file_line_and_field() {
             "radius = nan",
             8,
             "world.obstacles[0].circle.radius",
-            "finite",
+            "NaN and infinities are not allowed (got `nan`)",
+        ),
+        (
+            // The finding: this was `invalid type: null, expected f32`.
+            "nan_turn_rate",
+            "turn_rate = 1.0",
+            "turn_rate = nan",
+            3,
+            "params.turn_rate",
+            "NaN and infinities are not allowed (got `nan`)",
+        ),
+        (
+            "infinite_start",
+            "state = [2.0, 2.0, 0.0]",
+            "state = [2.0, -inf, 0.0]",
+            12,
+            "start.state[1]",
+            "NaN and infinities are not allowed (got `-inf`)",
+        ),
+        (
+            "beyond_f32",
+            "radius = 1.5",
+            "radius = 1e39",
+            8,
+            "world.obstacles[0].circle.radius",
+            "out of range: scene numbers are 32-bit floats",
+        ),
+        (
+            "nan_planner_param",
+            "radius = 1.0\n",
+            "radius = 1.0\n[planner]\ngoal_bias = nan\n",
+            17,
+            "planner.goal_bias",
+            "NaN and infinities are not allowed",
         ),
         (
             "empty_rect",
@@ -386,8 +419,15 @@ fn bad_options_are_refused() {
             &["unknown parameter `speed`", "goal_bias"],
         ),
         (&["--capacity", "0"], &["--capacity"]),
-        (&["--time-limit", "-1"], &["--time-limit"]),
-        (&["--time-limit", "nan"], &["--time-limit"]),
+        (&["--time-limit", "-1"], &["--time-limit", "positive"]),
+        (&["--time-limit", "0"], &["--time-limit", "positive"]),
+        (&["--time-limit", "nan"], &["--time-limit", "not NaN"]),
+        (
+            &["--set", "turn_rate=nan"],
+            &["turn_rate=nan", "NaN and infinities"],
+        ),
+        (&["--param", "goal_bias=inf"], &["NaN and infinities"]),
+        (&["--capacity", "50000001"], &["--capacity", "2..=50000000"]),
     ];
     for (args, needles) in cases {
         let out = plan(&path, args);
@@ -403,6 +443,33 @@ fn bad_options_are_refused() {
         &plan(&missing, &[]),
         &[&missing.display().to_string(), "cannot read"],
     );
+}
+
+/// The finding: `--time-limit 1e20` panicked in `Duration::from_secs_f64`
+/// (exit 101). A huge limit, or `inf`, is no limit.
+#[test]
+fn a_huge_time_limit_means_no_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("good.toml");
+    std::fs::write(&path, GOOD).unwrap();
+    for limit in ["1e20", "inf", "1.7976931348623157e308", "1e9"] {
+        let json = dir.path().join("r.json");
+        let out = plan(
+            &path,
+            &["--time-limit", limit, "--json", json.to_str().unwrap()],
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "--time-limit {limit}: {stderr}");
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let expected = if limit == "1e9" {
+            serde_json::json!(1e9)
+        } else {
+            serde_json::Value::Null
+        };
+        assert_eq!(r["limits"]["time_limit_s"], expected, "{limit}");
+        assert_eq!(r["limits"]["max_iterations"], 10);
+    }
 }
 
 #[test]

@@ -549,12 +549,10 @@ fn seeds(first: u64, n: u64) -> Result<Vec<u64>, String> {
     Ok((first..=last).collect())
 }
 
+/// A positive number of seconds; huge ones (and `inf`) mean no limit, as
+/// for `l4kde plan` ([`run::time_limit`]).
 fn time_limit(t: f64) -> Result<f64, String> {
-    if t.is_finite() && t > 0.0 {
-        Ok(t)
-    } else {
-        Err(format!("must be a positive number of seconds (got {t})"))
-    }
+    run::time_limit(Some(t), None).map(|_| t)
 }
 
 fn max_iterations(n: u64) -> Result<u64, String> {

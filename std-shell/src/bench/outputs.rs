@@ -66,9 +66,12 @@ N/A: the configuration could not be run (see the notes).";
 
 /// Reads `OUT/runs.jsonl` and writes every table, figure and log.
 pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
-    let records = results::latest_by_key(results::load_records(&out.join(RUNS_FILE))?);
+    let path = out.join(RUNS_FILE);
+    let read = results::load_records(&path)?;
     let mut files = Vec::new();
     let mut notes = Vec::new();
+    notes.extend(read.torn_warning(&path.display().to_string()));
+    let records = results::latest_by_key(read.records());
     let mut tables = String::new();
 
     let (dubins, others): (Vec<RunRecord>, Vec<RunRecord>) =
@@ -140,7 +143,8 @@ pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
 
 fn write(out: &Path, name: &str, text: &str, files: &mut Vec<PathBuf>) -> Result<()> {
     let path = out.join(name);
-    std::fs::write(&path, text).map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    crate::atomic::write(&path, text)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
     files.push(PathBuf::from(name));
     Ok(())
 }

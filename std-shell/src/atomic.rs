@@ -1,0 +1,304 @@
+//! Crash-safe output files: every file the shell writes appears whole or
+//! not at all.
+//!
+//! A program killed while it writes `plan.png` with `File::create` leaves
+//! half a picture under the real name, and `l4kde train` killed while it
+//! rewrites `weights/dubins.l4w` would destroy the previous network. So
+//! every writer of the shell goes through this module, which uses the
+//! classic recipe:
+//!
+//! 1. write the new contents to a temporary file **in the same folder**
+//!    (`.NAME.PID-N.tmp.EXT`: hidden, unique per process and call, and
+//!    ending in the real extension so that encoders that pick the format
+//!    by name, such as the PNG backend, still work);
+//! 2. `fsync` it, so the data is on disk before the name is;
+//! 3. `rename` it over the real name: on POSIX file systems a rename within
+//!    one folder is atomic, so a reader (or the next run) sees either the
+//!    old file or the new one, never a mixture;
+//! 4. `fsync` the folder, so the rename itself survives a power cut.
+//!
+//! When the writing fails (an error, a panic) the temporary file is
+//! removed and the old file is left as it was. When the process is killed
+//! between 1 and 3, a hidden `.NAME.*.tmp.EXT` file may be left behind,
+//! but the real name still holds the old, whole file.
+//!
+//! Appending is different: the benchmark's records file grows by one JSON
+//! line per run, and rewriting it each time would be quadratic.
+//! [`append_line`] writes each line with a single `write` call on a file
+//! opened for appending and flushes it, so a crash can at worst leave the
+//! *last* line incomplete – which is exactly what `l4kde bench --resume`
+//! knows how to drop (see [`crate::results::read_records`]).
+//!
+//! ```
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("result.json");
+//! l4kde::atomic::write(&path, b"{\"solved\": true}\n").unwrap();
+//! assert_eq!(std::fs::read(&path).unwrap(), b"{\"solved\": true}\n");
+//! // A failed write leaves the previous file whole.
+//! let failed = l4kde::atomic::write_with(&path, |tmp| {
+//!     std::fs::write(tmp, b"{\"sol")?;
+//!     anyhow::bail!("the encoder gave up")
+//! });
+//! assert!(failed.is_err());
+//! assert_eq!(std::fs::read(&path).unwrap(), b"{\"solved\": true}\n");
+//! ```
+
+use anyhow::Context as _;
+use std::fs::{File, OpenOptions};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Distinguishes the temporary files of one process.
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// The temporary file a write of `path` goes to: same folder, hidden, with
+/// the real extension last.
+pub fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    let ext = path
+        .extension()
+        .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let tmp = format!(".{name}.{}-{n}.tmp{ext}", std::process::id());
+    path.with_file_name(tmp)
+}
+
+/// The folder `path` is in (`.` for a bare file name).
+fn folder(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    }
+}
+
+/// Removes the temporary file unless it was renamed into place.
+struct Guard {
+    tmp: PathBuf,
+    armed: bool,
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if self.armed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Flushes the temporary file to disk, renames it over `path` and syncs
+/// the folder.
+fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
+    File::open(tmp)?.sync_all()?;
+    std::fs::rename(tmp, path)?;
+    // A folder cannot be opened for syncing on every platform; the rename
+    // is done either way.
+    if let Ok(dir) = File::open(folder(path)) {
+        let _ = dir.sync_all();
+    }
+    Ok(())
+}
+
+/// Replaces `path` with `bytes`, atomically (see the module docs).
+pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> io::Result<()> {
+    let tmp = temp_path(path);
+    let mut guard = Guard {
+        tmp: tmp.clone(),
+        armed: true,
+    };
+    {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes.as_ref())?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    guard.armed = false;
+    if let Ok(dir) = File::open(folder(path)) {
+        let _ = dir.sync_all();
+    }
+    Ok(())
+}
+
+/// Replaces `path` with whatever `fill` writes to the temporary path it is
+/// given (for encoders that want a path, such as plotters' backends). The
+/// temporary file is renamed into place only when `fill` returns `Ok`; on
+/// an error or a panic it is removed and `path` keeps its old contents.
+pub fn write_with<T>(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    let tmp = temp_path(path);
+    let mut guard = Guard {
+        tmp: tmp.clone(),
+        armed: true,
+    };
+    let value = fill(&tmp)?;
+    commit(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    guard.armed = false;
+    Ok(value)
+}
+
+/// A file being written through a temporary file: use it as any
+/// [`Write`], then [`AtomicFile::commit`] it. Dropped without a commit, it
+/// removes the temporary file and leaves the real one untouched.
+#[derive(Debug)]
+pub struct AtomicFile {
+    writer: Option<io::BufWriter<File>>,
+    tmp: PathBuf,
+    path: PathBuf,
+}
+
+impl AtomicFile {
+    /// Starts writing `path` (nothing changes there until the commit).
+    pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        let tmp = temp_path(path);
+        let file = File::create(&tmp)?;
+        Ok(AtomicFile {
+            writer: Some(io::BufWriter::new(file)),
+            tmp,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Flushes, syncs and renames the file into place.
+    pub fn commit(mut self) -> io::Result<()> {
+        if let Some(w) = self.writer.take() {
+            let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
+            file.sync_all()?;
+        }
+        std::fs::rename(&self.tmp, &self.path)?;
+        if let Ok(dir) = File::open(folder(&self.path)) {
+            let _ = dir.sync_all();
+        }
+        // Renamed: nothing left for `drop` to remove.
+        self.tmp = PathBuf::new();
+        Ok(())
+    }
+
+    fn writer(&mut self) -> io::Result<&mut io::BufWriter<File>> {
+        self.writer
+            .as_mut()
+            .ok_or_else(|| io::Error::other("the file was already committed"))
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.writer()?.write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.writer()?.flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if !self.tmp.as_os_str().is_empty() {
+            self.writer = None;
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Opens `path` for appending whole lines (created when missing).
+pub fn open_append(path: &Path) -> io::Result<File> {
+    OpenOptions::new().create(true).append(true).open(path)
+}
+
+/// Appends one line (a newline is added when `line` lacks one) with a
+/// single `write` call, then flushes: the file never holds a line that is
+/// partly written unless the process dies inside that one call.
+pub fn append_line(file: &mut File, line: &str) -> io::Result<()> {
+    let mut bytes = Vec::with_capacity(line.len() + 1);
+    bytes.extend_from_slice(line.as_bytes());
+    if !line.ends_with('\n') {
+        bytes.push(b'\n');
+    }
+    file.write_all(&bytes)?;
+    file.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leftovers(dir: &Path) -> Vec<String> {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".tmp"))
+            .collect()
+    }
+
+    #[test]
+    fn a_write_replaces_the_file_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.csv");
+        write(&path, "old\n").unwrap();
+        write(&path, "new\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new\n");
+        assert!(leftovers(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn a_failed_or_panicking_writer_keeps_the_old_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.l4w");
+        write(&path, b"previous weights").unwrap();
+        let r = write_with(&path, |tmp| -> anyhow::Result<()> {
+            std::fs::write(tmp, b"half of the ne")?;
+            anyhow::bail!("killed")
+        });
+        assert!(r.is_err());
+        let panicked = std::panic::catch_unwind(|| {
+            let _ = write_with(&path, |tmp| -> anyhow::Result<()> {
+                std::fs::write(tmp, b"half")?;
+                panic!("the encoder panicked")
+            });
+        });
+        assert!(panicked.is_err());
+        {
+            let mut f = AtomicFile::create(&path).unwrap();
+            f.write_all(b"never committed").unwrap();
+        }
+        assert_eq!(std::fs::read(&path).unwrap(), b"previous weights");
+        assert!(
+            leftovers(dir.path()).is_empty(),
+            "{:?}",
+            leftovers(dir.path())
+        );
+        let mut f = AtomicFile::create(&path).unwrap();
+        f.write_all(b"new weights").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"previous weights");
+        f.commit().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new weights");
+        assert!(leftovers(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn temporary_names_keep_the_extension_and_differ() {
+        let a = temp_path(Path::new("out/plan.png"));
+        let b = temp_path(Path::new("out/plan.png"));
+        assert_ne!(a, b);
+        assert_eq!(a.parent(), Some(Path::new("out")));
+        assert_eq!(a.extension().and_then(|e| e.to_str()), Some("png"));
+        let name = a.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.starts_with(".plan.png."), "{name}");
+    }
+
+    #[test]
+    fn lines_are_appended_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("runs.jsonl");
+        let mut f = open_append(&path).unwrap();
+        append_line(&mut f, "{\"a\":1}").unwrap();
+        append_line(&mut f, "{\"a\":2}\n").unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "{\"a\":1}\n{\"a\":2}\n"
+        );
+    }
+}
