@@ -109,6 +109,10 @@ pub use planner_labels::{planner_labels, LabelQuality, PlannerLabelOptions};
 /// Pairs generated per chunk (one seeded generator per chunk).
 pub const CHUNK: usize = 4096;
 
+/// Most pairs `l4kde dataset --samples` may ask for (a Dubins set of this
+/// size is 1.6 GB in memory and about 4 GB of CSV).
+pub const MAX_SAMPLES: usize = 50_000_000;
+
 /// The name of the label column, always the last.
 pub const COST_COLUMN: &str = "cost";
 
@@ -648,8 +652,11 @@ pub fn progress_bar(len: u64, show: bool, what: &str) -> ProgressBar {
 /// `l4kde dataset`: generates a dataset file and reports on it.
 pub fn generate(opts: &DatasetOptions, progress: bool) -> anyhow::Result<DatasetSummary> {
     let t0 = std::time::Instant::now();
-    if opts.samples == 0 {
-        bail!("--samples must be at least 1");
+    if !(1..=MAX_SAMPLES).contains(&opts.samples) {
+        bail!(
+            "--samples must be in 1..={MAX_SAMPLES} (got {})",
+            opts.samples
+        );
     }
     if opts.system == Trailer::NAME {
         return generate_trailer(opts, progress, t0);

@@ -220,6 +220,11 @@ fn float_path(opts: &EvaluateOptions) -> Option<PathBuf> {
     guess.exists().then_some(guess)
 }
 
+/// Most held-out pairs `l4kde evaluate --pairs` may ask for.
+pub const MAX_PAIRS: usize = 10_000_000;
+/// Most planner trees `l4kde evaluate --trees` may ask for.
+pub const MAX_TREES: usize = 10_000;
+
 /// Measures a network (see the module docs).
 pub fn evaluate(opts: &EvaluateOptions) -> anyhow::Result<EvaluateReport> {
     if opts.system != DubinsCar::NAME {
@@ -230,6 +235,13 @@ pub fn evaluate(opts: &EvaluateOptions) -> anyhow::Result<EvaluateReport> {
     }
     if opts.pairs < 2 || opts.trees == 0 || opts.queries == 0 || opts.checkpoints.is_empty() {
         bail!("evaluate needs at least 2 pairs, 1 tree, 1 query and 1 checkpoint");
+    }
+    if opts.pairs > MAX_PAIRS || opts.trees > MAX_TREES {
+        bail!(
+            "evaluate takes at most {MAX_PAIRS} pairs and {MAX_TREES} trees (got {} and {})",
+            opts.pairs,
+            opts.trees
+        );
     }
     let (bytes, source) = weight_bytes(opts)?;
     let mlp = Mlp::parse(&bytes, DubinsCar::NAME).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;

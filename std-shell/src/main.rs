@@ -15,6 +15,12 @@ use l4kde_core::nn::features::FeatureKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Most parallel bench runs (`--jobs`).
+const MAX_JOBS: usize = 1024;
+
+/// Most ancestors each recorded node is paired with (`--record-ancestors`).
+const MAX_RECORD_ANCESTORS: usize = 64;
+
 /// Kinodynamic motion planning with learned tree expansion (L4KDE).
 /// `println!` that keeps going when stdout is closed early (`l4kde plan
 /// ... | head`): the summary is for a reader, and one who has stopped
@@ -132,8 +138,8 @@ fn bench(args: BenchArgs) -> Result<()> {
     };
     matrix.apply(&overrides)?;
     report.title = matrix.title.clone();
-    if args.jobs == Some(0) {
-        anyhow::bail!("--jobs must be at least 1");
+    if let Some(jobs) = args.jobs.filter(|j| !(1..=MAX_JOBS).contains(j)) {
+        anyhow::bail!("--jobs must be in 1..={MAX_JOBS} (got {jobs})");
     }
     let options = BenchOptions {
         out: args.out.clone(),
@@ -221,6 +227,12 @@ struct PlanArgs {
 }
 
 fn plan(args: PlanArgs) -> Result<()> {
+    if args.record_ancestors > MAX_RECORD_ANCESTORS {
+        anyhow::bail!(
+            "--record-ancestors must be at most {MAX_RECORD_ANCESTORS} (got {})",
+            args.record_ancestors
+        );
+    }
     let scene = Scene::load_with(&args.scene, &args.sets)?;
     let options = PlanOptions {
         planner: args.planner,

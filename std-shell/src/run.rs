@@ -54,7 +54,9 @@ pub const PLANNERS: &[&str] = &["rrt", "anytime-rrt", "ao-rrt", "sst", "sst-star
 pub const SELECTORS: &[&str] = &["euclidean", "learned", "exact"];
 /// Arena capacity when none is given.
 pub const DEFAULT_CAPACITY: usize = 200_000;
-/// Largest arena `plan` will allocate.
+/// Largest arena `plan` will allocate, in nodes (about 5 GB with the
+/// selector's index for the pendulum; larger asks are refused by name, and
+/// an allocation the machine cannot serve is an error, not an abort).
 pub const MAX_CAPACITY: usize = 50_000_000;
 /// Time limit when neither a time limit nor an iteration limit is given, in s.
 pub const DEFAULT_TIME_LIMIT_S: f64 = 10.0;
@@ -666,18 +668,36 @@ struct IndexBuffers<X> {
     heap: Vec<HeapItem>,
 }
 
+/// `n` copies of `value`, or an error naming `what` when the allocator
+/// refuses the memory (instead of aborting the process).
+fn try_vec<T: Clone>(value: T, n: usize, what: &str) -> Result<Vec<T>, RunError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        RunError::Options(format!(
+            "cannot allocate {n} {what} ({} MB): use a smaller --capacity",
+            n.saturating_mul(std::mem::size_of::<T>()) >> 20
+        ))
+    })?;
+    v.resize(n, value);
+    Ok(v)
+}
+
 impl<X: l4kde_core::system::Vector> IndexBuffers<X> {
-    fn for_capacity(capacity: usize) -> IndexBuffers<X> {
+    fn for_capacity(capacity: usize) -> Result<IndexBuffers<X>, RunError> {
         IndexBuffers::with_bucket(capacity, DEFAULT_BUCKET)
     }
 
-    fn with_bucket(capacity: usize, bucket: usize) -> IndexBuffers<X> {
+    fn with_bucket(capacity: usize, bucket: usize) -> Result<IndexBuffers<X>, RunError> {
         let nodes = IndexStorage::<X>::nodes_for(capacity, bucket);
-        IndexBuffers {
-            links: vec![Link::EMPTY; capacity],
-            nodes: vec![KdNode::EMPTY; nodes],
-            heap: vec![HeapItem::EMPTY; nodes + 256],
-        }
+        Ok(IndexBuffers {
+            links: try_vec(Link::EMPTY, capacity, "index links")?,
+            nodes: try_vec(KdNode::EMPTY, nodes, "index cells")?,
+            heap: try_vec(
+                HeapItem::EMPTY,
+                nodes.saturating_add(256),
+                "search heap slots",
+            )?,
+        })
     }
 
     fn storage(&mut self) -> IndexStorage<'_, X> {
@@ -696,11 +716,11 @@ struct WitnessBuffers<X> {
 }
 
 impl<X: l4kde_core::system::Vector> WitnessBuffers<X> {
-    fn for_capacity(capacity: usize) -> WitnessBuffers<X> {
-        WitnessBuffers {
-            slots: vec![Witness::EMPTY; capacity],
-            index: IndexBuffers::with_bucket(capacity, WITNESS_BUCKET),
-        }
+    fn for_capacity(capacity: usize) -> Result<WitnessBuffers<X>, RunError> {
+        Ok(WitnessBuffers {
+            slots: try_vec(Witness::EMPTY, capacity, "witness slots")?,
+            index: IndexBuffers::with_bucket(capacity, WITNESS_BUCKET)?,
+        })
     }
 
     fn parts(&mut self) -> (&mut [Witness<X>], IndexStorage<'_, X>) {
@@ -718,7 +738,7 @@ fn with_selector<S: ShellSystem>(
     ctx: &mut Ctx<'_>,
 ) -> Result<PlanOutcome, RunError> {
     let sys = problem.system();
-    let mut buffers = IndexBuffers::<S::State>::for_capacity(ctx.options.capacity);
+    let mut buffers = IndexBuffers::<S::State>::for_capacity(ctx.options.capacity)?;
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
     match ctx.selector.as_str() {
         "euclidean" => {
@@ -801,7 +821,7 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
         }
         "sst" => {
             let p = ctx.planner_params(SstParams::for_problem(problem), check_sst)?;
-            let mut w = WitnessBuffers::for_capacity(capacity);
+            let mut w = WitnessBuffers::for_capacity(capacity)?;
             let (slots, index) = w.parts();
             let sst = Sst::indexed(p, slots, index, Metric::of(problem.system()))
                 .map_err(witness_index_error)?;
@@ -809,7 +829,7 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
         }
         "sst-star" => {
             let p = ctx.planner_params(SstStarParams::for_problem(problem), check_sst_star)?;
-            let mut w = WitnessBuffers::for_capacity(capacity);
+            let mut w = WitnessBuffers::for_capacity(capacity)?;
             let (slots, index) = w.parts();
             let sst = SstStar::indexed(p, slots, index, Metric::of(problem.system()))
                 .map_err(witness_index_error)?;

@@ -249,14 +249,22 @@ impl ParamGuard for MlpParams {
     fn check_ref(&self) -> Result<&MlpValidParams, MlpParamError> {
         let p = &self.0;
         let err = |m: String| Err(MlpParamError(m));
-        if !(1..=4096).contains(&p.hidden) {
+        // The int8 format's limits, checked before training rather than
+        // after it, at quantisation.
+        let max_width = l4kde_core::nn::format::MAX_WIDTH;
+        let max_depth = l4kde_core::nn::format::MAX_LAYERS - 1;
+        if !(1..=max_width).contains(&p.hidden) {
             return err(format!(
-                "hidden width must be in 1..=4096, got {}",
+                "hidden width must be in 1..={max_width} (the int8 weights format's widest layer), got {}",
                 p.hidden
             ));
         }
-        if !(1..=64).contains(&p.depth) {
-            return err(format!("depth must be in 1..=64, got {}", p.depth));
+        if !(1..=max_depth).contains(&p.depth) {
+            return err(format!(
+                "depth must be in 1..={max_depth} hidden layers (the int8 weights format holds {} layers with the output), got {}",
+                l4kde_core::nn::format::MAX_LAYERS,
+                p.depth
+            ));
         }
         if !(p.learning_rate.is_finite() && p.learning_rate > 0.0 && p.learning_rate < 1.0) {
             return err(format!(
@@ -1020,6 +1028,8 @@ pub fn train_dataset<S: Labeled>(
 /// vectors and the loss curve (CSV and PNG).
 pub fn train_file(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
     let t0 = Instant::now();
+    // Refuse bad hyper-parameters before reading a possibly large dataset.
+    opts.params().check()?;
     let table = dataset::load_many(&opts.data)?;
     if table.is_for::<DubinsCar>() {
         let data = featurize::<DubinsCar>(&table, opts.features)?;

@@ -445,6 +445,80 @@ fn bad_options_are_refused() {
     );
 }
 
+/// Every size a user can ask for has a ceiling, and a request beyond it
+/// is refused by name before anything is allocated or read.
+#[test]
+fn sizes_beyond_their_ceiling_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("good.toml");
+    std::fs::write(&path, GOOD).unwrap();
+    let scene = path.to_str().unwrap();
+    let csv = dir.path().join("d.csv");
+    let out = dir.path().join("o");
+    let (csv, out) = (csv.to_str().unwrap(), out.to_str().unwrap());
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["plan", scene, "--capacity", "1000000000000"],
+            "--capacity must be in 2..=50000000",
+        ),
+        (
+            &["plan", scene, "--record-ancestors", "65"],
+            "--record-ancestors must be at most 64",
+        ),
+        (
+            &["dataset", "--samples", "50000001", "--out", csv],
+            "--samples must be in 1..=50000000",
+        ),
+        (
+            &["dataset", "--samples", "0", "--out", csv],
+            "--samples must be in 1..=50000000",
+        ),
+        (
+            &["train", "--data", csv, "--hidden", "129"],
+            "hidden width must be in 1..=128",
+        ),
+        (
+            &["train", "--data", csv, "--depth", "8"],
+            "depth must be in 1..=7",
+        ),
+        (
+            &["evaluate", "--pairs", "20000000"],
+            "at most 10000000 pairs",
+        ),
+        (
+            &["bench", "--quick", "--jobs", "0", "--out", out],
+            "--jobs must be in 1..=1024",
+        ),
+        (
+            &["bench", "--quick", "--jobs", "5000", "--out", out],
+            "--jobs must be in 1..=1024",
+        ),
+        (
+            &[
+                "bench",
+                "--quick",
+                "--seeds",
+                "100000",
+                "--turn-rates",
+                "1,2,3,4,5,6,7,8,9,10",
+                "--out",
+                out,
+            ],
+            "more than the 10000000 one bench may make",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = l4kde(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: `{needle}` not in {stderr}"
+        );
+    }
+    assert!(!Path::new(csv).exists(), "nothing written");
+}
+
 /// The finding: `--time-limit 1e20` panicked in `Duration::from_secs_f64`
 /// (exit 101). A huge limit, or `inf`, is no limit.
 #[test]

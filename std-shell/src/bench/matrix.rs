@@ -56,6 +56,10 @@ pub const PAPER_SELECTORS: [&str; 3] = ["euclidean", "learned", "exact"];
 /// Largest seed count a bench may ask for.
 pub const MAX_SEEDS: u64 = 100_000;
 
+/// Most runs one bench may make (scenes × sweep values × planners ×
+/// selectors × seeds).
+pub const MAX_RUNS: usize = 10_000_000;
+
 /// A refused bench file or command-line value: where, which field, and why.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct BenchFileError {
@@ -386,7 +390,34 @@ impl Matrix {
             m.sweeps.push(sweep);
         }
         m.default_limit();
+        m.check_size(file)?;
         Ok(m)
+    }
+
+    /// Refuses a bench of more than [`MAX_RUNS`] runs.
+    fn check_size(&self, origin: &str) -> Result<(), BenchFileError> {
+        let combos = self
+            .sweeps
+            .iter()
+            .try_fold(1usize, |n, s| n.checked_mul(s.values.len()));
+        let runs = [
+            self.scenes.len(),
+            self.planners.len(),
+            self.selectors.len(),
+            self.seeds.len(),
+        ]
+        .into_iter()
+        .try_fold(combos.unwrap_or(usize::MAX), |n, k| n.checked_mul(k))
+        .unwrap_or(usize::MAX);
+        if runs > MAX_RUNS {
+            return Err(cli_error(
+                origin,
+                format!(
+                    "the bench asks for {runs} runs, more than the {MAX_RUNS} one bench may make"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Applies command-line changes; errors name the option.
@@ -428,7 +459,7 @@ impl Matrix {
                 Some(max_iterations(n).map_err(|msg| cli_error("--max-iterations", msg))?);
         }
         self.default_limit();
-        Ok(())
+        self.check_size("the command line")
     }
 
     /// Without any limit a run gets `plan`'s default time limit.
