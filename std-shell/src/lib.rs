@@ -18,6 +18,7 @@
 //!   the float network;
 //! * [`evaluate`]: a network against the exact cost, on held-out pairs and
 //!   on real planner queries;
+//! * [`fuzz`]: the fuzz targets, one per reader of outside data;
 //! * [`bench`](mod@bench) runs benchmarks (bench files, parallel runs, resumable
 //!   records), and [`results`] makes the paper's tables and figures from them.
 
@@ -28,6 +29,7 @@ pub mod bench;
 pub mod charts;
 pub mod dataset;
 pub mod evaluate;
+pub mod fuzz;
 pub mod golden;
 pub mod mlp;
 pub mod params;
