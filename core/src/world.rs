@@ -115,6 +115,9 @@ impl Obstacle {
                 if !(max[0] > min[0] && max[1] > min[1]) {
                     return Err(WorldError::EmptyRect);
                 }
+                if !((max[0] - min[0]).is_finite() && (max[1] - min[1]).is_finite()) {
+                    return Err(WorldError::TooLarge);
+                }
             }
         }
         Ok(())
@@ -281,6 +284,10 @@ pub enum WorldError {
     NonPositiveRadius,
     /// A box's `max` is not strictly greater than its `min`.
     EmptyRect,
+    /// The extent `max − min` of the bounds or of a box overflows `f32`
+    /// (e.g. `-f32::MAX..f32::MAX`): every sample drawn in it, and every
+    /// distance across it, would be infinite.
+    TooLarge,
 }
 
 impl core::fmt::Display for WorldError {
@@ -290,6 +297,9 @@ impl core::fmt::Display for WorldError {
             WorldError::EmptyBounds => "world bounds are empty: max must exceed min on both axes",
             WorldError::NonPositiveRadius => "circle radius must be positive",
             WorldError::EmptyRect => "rect max must exceed min on both axes",
+            WorldError::TooLarge => {
+                "the extent max - min overflows a 32-bit float (at most 3.4e38)"
+            }
         })
     }
 }
@@ -305,8 +315,9 @@ pub struct World<'a> {
 }
 
 impl<'a> World<'a> {
-    /// A validated world. Fails on empty bounds or a malformed obstacle
-    /// (the index of the first bad obstacle is returned with the error).
+    /// A validated world. Fails on non-finite, empty or too large bounds
+    /// ([`WorldError::TooLarge`]) or a malformed obstacle (the index of the
+    /// first bad obstacle is returned with the error).
     pub fn new(
         min: [f32; 2],
         max: [f32; 2],
@@ -317,6 +328,9 @@ impl<'a> World<'a> {
         }
         if !(max[0] > min[0] && max[1] > min[1]) {
             return Err((None, WorldError::EmptyBounds));
+        }
+        if !((max[0] - min[0]).is_finite() && (max[1] - min[1]).is_finite()) {
+            return Err((None, WorldError::TooLarge));
         }
         for (i, o) in obstacles.iter().enumerate() {
             o.validate().map_err(|e| (Some(i), e))?;

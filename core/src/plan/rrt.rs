@@ -81,6 +81,14 @@ impl<S: System> Planner<S> for Rrt {
             report.solution = Some(root);
             report.cost = Some(0.0);
             report.first_solution_iteration = Some(0);
+            // Reported like every other solution (as the other planners'
+            // shared opening does): a monitor that records improvements
+            // must not see a solved run without one.
+            monitor.improved(&Progress {
+                iterations: 0,
+                nodes: tree.len(),
+                best_cost: Some(0.0),
+            });
             return report;
         }
         loop {
