@@ -3,11 +3,15 @@
 # board prints exactly the result lines that the host prints for the same
 # demo runs (`cargo run -p l4kde-core --example demo_digest`). Also checks
 # that a panic and a hard fault end QEMU with status 1 instead of hanging,
-# and reports flash, RAM, instruction counts and run times.
+# that the image is linked with flip-link (the stack below the statics) and
+# that a deliberate stack overflow (`crash=overflow`) ends in a hard fault
+# with status 1 and the statics intact, and reports flash, RAM,
+# instruction counts and run times.
 #
 # Usage: tests/firmware/run.sh            (from anywhere in the repository)
 # Needs: rustup targets thumbv7em-none-eabihf and thumbv7m-none-eabi,
-#        qemu-system-arm, and (for the size table) the llvm-tools component.
+#        qemu-system-arm, flip-link (`cargo install flip-link`), and (for
+#        the size table) the llvm-tools component.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -26,6 +30,19 @@ now() { echo "${EPOCHREALTIME/,/.}"; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }'; }
 
 llvm_size="$(ls "$(rustc --print sysroot)"/lib/rustlib/*/bin/llvm-size 2>/dev/null | head -n 1 || true)"
+llvm_nm="$(ls "$(rustc --print sysroot)"/lib/rustlib/*/bin/llvm-nm 2>/dev/null | head -n 1 || true)"
+[[ -n "$llvm_nm" ]] || llvm_nm="$(command -v nm || true)"
+if ! command -v flip-link >/dev/null; then
+  echo "FAIL: flip-link is not installed (cargo install flip-link)" >&2
+  exit 1
+fi
+
+# address_of ELF SYMBOL: the symbol's address as a decimal number.
+address_of() {
+  local hex
+  hex=$("$llvm_nm" "$1" | awk -v s="$2" '$3 == s { print $1 }' | head -n 1)
+  [[ -n "$hex" ]] && echo $((16#$hex))
+}
 
 echo "== host: demo_digest"
 t=$(now)
@@ -48,8 +65,18 @@ for entry in "${boards[@]}"; do
 
   echo "== $board ($target): build"
   t=$(now)
-  cargo build --release --quiet --manifest-path "$here/Cargo.toml" --target "$target"
+  # From the crate's folder, so that its .cargo/config.toml (the flip-link
+  # linker) applies.
+  (cd "$here" && cargo build --release --quiet --target "$target")
   echo "   $(since "$t") s"
+  stack_top=$(address_of "$elf" _stack_start)
+  statics=$(address_of "$elf" __sdata)
+  if [[ -n "$llvm_nm" && -n "$stack_top" && -n "$statics" && $stack_top -le $statics ]]; then
+    printf '   OK: flip-link layout, the stack (top %#x) lies below the statics (%#x)\n' "$stack_top" "$statics"
+  else
+    echo "FAIL: $board's image is not linked with flip-link (stack top ${stack_top:-?}, statics ${statics:-?})" >&2
+    failed=1
+  fi
 
   echo "== $board: run"
   t=$(now)
@@ -72,10 +99,13 @@ for entry in "${boards[@]}"; do
     failed=1
   fi
 
-  for crash in panic fault; do
+  for crash in panic fault overflow; do
     status=0
     timeout 30 "${qemu[@]}" -append "crash=$crash" >"$out/$board.$crash.txt" 2>/dev/null || status=$?
-    if [[ $status -eq 1 ]] && grep -qE '^(panic|hard fault):' "$out/$board.$crash.txt"; then
+    want='^(panic|hard fault):'
+    # An overflow must end in the hard fault handler with the statics intact.
+    [[ $crash == overflow ]] && want='^hard fault: the statics above the stack are intact$'
+    if [[ $status -eq 1 ]] && grep -qE "$want" "$out/$board.$crash.txt"; then
       echo "   OK: crash=$crash reported and exited with status 1"
     else
       echo "FAIL: crash=$crash on $board: exit status $status (want 1 with a message)" >&2

@@ -16,6 +16,14 @@
 //! `-append crash=panic` or `-append crash=fault` to QEMU triggers either on
 //! purpose, so that those paths are tested too.
 //!
+//! The image is linked with `flip-link`, which puts the stack *below*
+//! `.data` and `.bss` at the bottom of RAM: a stack that overflows runs
+//! off the start of RAM and faults at once, instead of growing silently
+//! into the statics (the planners' tree and indexes) and corrupting them.
+//! `-append crash=overflow` recurses without bound to prove it: the hard
+//! fault handler checks that a canary in `.data` (just above the stack)
+//! survived, says so, and exits with status 1.
+//!
 //! Instructions are counted with SysTick. Under `-icount shift=0` every
 //! guest instruction advances QEMU's virtual clock by exactly 1 ns, and
 //! SysTick runs off that clock, so its ticks are a fixed number of
@@ -31,7 +39,7 @@ use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
-use cortex_m_rt::{entry, exception, ExceptionFrame};
+use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln, nr};
 use l4kde_core::demo::{
     golden_check, network_probe, run_demo, selection_probes, DemoStorage, ProbeSelector,
@@ -46,6 +54,86 @@ const RELOAD: u32 = 0x00FF_FFFF;
 
 /// Iterations of the calibration loop (two instructions each).
 const CALIBRATION_LOOPS: u32 = 1_000_000;
+
+/// A word in `.data` that nothing but [`main`] writes: with flip-link the
+/// statics lie above the stack, so an overflow must leave it intact.
+static CANARY: AtomicU32 = AtomicU32::new(CANARY_VALUE);
+const CANARY_VALUE: u32 = 0x1dea_f00d;
+
+/// Bytes of the handlers' stack (the main stack pointer's), in `.bss`.
+const HANDLER_STACK_BYTES: usize = 1024;
+
+/// The exception handlers' stack: in `.bss`, so above the thread's stack
+/// (flip-link) and out of an overflow's way.
+static mut HANDLER_STACK: [u64; HANDLER_STACK_BYTES / 8] = [0; HANDLER_STACK_BYTES / 8];
+
+/// Bytes at the bottom of RAM that the MPU makes inaccessible.
+const GUARD_BYTES: usize = 32;
+
+/// Makes an overflow fault where flip-link put the RAM boundary, and keeps
+/// the handlers running when it does:
+///
+/// * QEMU ignores writes to the unmapped addresses below RAM (checked:
+///   they are logged as "rejected" and execution goes on), so an MPU
+///   region makes the lowest [`GUARD_BYTES`] of RAM – the end of the
+///   stack – inaccessible; every other address keeps the default map;
+/// * the thread (`main`) moves to the process stack pointer at its
+///   current value, and exceptions get their own stack, so a fault entry
+///   that cannot push onto the overflowed stack still has a handler stack.
+///
+/// Must be called first in `main`, before any interrupt is enabled.
+fn protect_stack() {
+    extern "C" {
+        static _stack_end: u32;
+    }
+    // SAFETY: the MPU registers (RNR, RBAR, RASR, CTRL at 0xE000_ED98..A0,
+    // 0xE000_ED94) exist on every Cortex-M3/M4 with an MPU, which both
+    // boards have. Region 0 covers `GUARD_BYTES` at `_stack_end` (the
+    // bottom of RAM, 32-byte aligned as the region size requires) with no
+    // access (AP = 0) and no execution; PRIVDEFENA keeps the default map
+    // elsewhere for this privileged code.
+    unsafe {
+        let base = core::ptr::addr_of!(_stack_end) as u32;
+        let size_field = (GUARD_BYTES.trailing_zeros() - 1) << 1;
+        core::ptr::write_volatile(0xE000_ED98 as *mut u32, 0);
+        core::ptr::write_volatile(0xE000_ED9C as *mut u32, base & !31);
+        core::ptr::write_volatile(0xE000_EDA0 as *mut u32, (1 << 28) | size_field | 1);
+        core::ptr::write_volatile(0xE000_ED94 as *mut u32, 0b101);
+        asm!("dsb", "isb", options(nomem, nostack, preserves_flags));
+    }
+    // SAFETY: PSP takes the current stack pointer's value, then CONTROL's
+    // SPSEL makes thread mode use it: the stack pointer's value does not
+    // change, so the compiler's frame addressing stays valid. MSP then
+    // points at the top of `HANDLER_STACK`, which only handlers use.
+    unsafe {
+        let top = core::ptr::addr_of_mut!(HANDLER_STACK) as u32 + HANDLER_STACK_BYTES as u32;
+        asm!(
+            "mrs {t}, msp",
+            "msr psp, {t}",
+            "mrs {t}, control",
+            "orr {t}, {t}, #2",
+            "msr control, {t}",
+            "isb",
+            "msr msp, {top}",
+            t = out(reg) _,
+            top = in(reg) top,
+            options(nostack, preserves_flags),
+        );
+    }
+}
+
+/// Recurses without bound (each frame keeps 256 bytes live), to overflow
+/// the stack on purpose.
+#[inline(never)]
+#[allow(unconditional_recursion)]
+fn recurse(depth: u32) -> u32 {
+    let mut frame = [depth; 64];
+    // Keep the frame and the recursion: neither may be optimised away.
+    let frame = core::hint::black_box(&mut frame);
+    frame[0] = frame[63].wrapping_add(1);
+    let below = recurse(core::hint::black_box(depth + 1));
+    frame[1].wrapping_add(below)
+}
 
 /// SysTick wrap-arounds so far (incremented by the SysTick handler).
 static WRAPS: AtomicU32 = AtomicU32::new(0);
@@ -69,6 +157,7 @@ fn main() -> ! {
     // contents.
     static mut STORAGE: DemoStorage = unsafe { core::mem::zeroed() };
 
+    protect_stack();
     let Some(mut peripherals) = cortex_m::Peripherals::take() else {
         hprintln!("error: core peripherals already taken");
         fail();
@@ -86,6 +175,12 @@ fn main() -> ! {
             // SAFETY: deliberately executes a permanently undefined
             // instruction; the resulting fault is the point.
             unsafe { asm!("udf #0") };
+        }
+        Some(Crash::Overflow) => {
+            hprintln!("# overflowing the stack on purpose");
+            let never = recurse(0);
+            hprintln!("error: the recursion returned {}", never);
+            fail();
         }
         None => {}
     }
@@ -216,28 +311,35 @@ fn calibrate() -> (u64, u64) {
 }
 
 /// Prints flash and RAM use, and the stack's high-water mark, found from
-/// the paint (`0xCCCC_CCCC`) cortex-m-rt laid over the free RAM at reset.
-/// `false` when the stack reached the statics.
+/// the paint (`0xCCCC_CCCC`) cortex-m-rt laid over the stack region
+/// `[_stack_end, _stack_start)` at reset. With flip-link that region is at
+/// the bottom of RAM and the statics above it. `false` when the stack used
+/// all of its region.
 fn report_memory() -> bool {
     extern "C" {
         static __sdata: u32;
         static __ebss: u32;
         static _stack_end: u32;
         static _stack_start: u32;
+        static _ram_end: u32;
     }
     // Only the addresses of the linker's symbols are taken, never their values.
-    let (ram_start, statics_end, free_start, ram_top) = (
+    let (statics_start, statics_end, stack_end, stack_top, ram_end) = (
         core::ptr::addr_of!(__sdata) as usize,
         core::ptr::addr_of!(__ebss) as usize,
         core::ptr::addr_of!(_stack_end) as usize,
         core::ptr::addr_of!(_stack_start) as usize,
+        core::ptr::addr_of!(_ram_end) as usize,
     );
-    let mut lowest_used = ram_top;
+    let ram_start = statics_start.min(stack_end);
+    let mut lowest_used = stack_top;
+    // The guard at the bottom is not readable (see `protect_stack`).
+    let free_start = stack_end + GUARD_BYTES;
     let mut addr = free_start;
-    while addr < ram_top {
+    while addr < stack_top {
         // SAFETY: `[_stack_end, _stack_start)` is RAM that no Rust object
         // owns except the live stack above the paint; reading a word of it
-        // is harmless.
+        // (above the guard) is harmless.
         let word = unsafe { core::ptr::read_volatile(addr as *const u32) };
         if word != cortex_m_rt::STACK_PAINT_VALUE {
             lowest_used = addr;
@@ -245,17 +347,17 @@ fn report_memory() -> bool {
         }
         addr += 4;
     }
-    let stack_peak = ram_top - lowest_used;
-    let statics = statics_end - ram_start;
+    let stack_peak = stack_top - lowest_used;
+    let statics = statics_end - statics_start;
     hprintln!(
         "# ram: statics={} stack_peak={} total={} of {}",
         statics,
         stack_peak,
         statics + stack_peak,
-        ram_top - ram_start
+        ram_end - ram_start
     );
     if lowest_used == free_start {
-        hprintln!("error: the stack reached the statics");
+        hprintln!("error: the stack used all of its region");
         return false;
     }
     true
@@ -265,6 +367,7 @@ fn report_memory() -> bool {
 enum Crash {
     Panic,
     Fault,
+    Overflow,
 }
 
 /// Reads the semihosting command line and looks for `crash=panic` or `crash=fault`.
@@ -285,6 +388,7 @@ fn crash_request() -> Option<Crash> {
     line.split_ascii_whitespace().find_map(|word| match word {
         "crash=panic" => Some(Crash::Panic),
         "crash=fault" => Some(Crash::Fault),
+        "crash=overflow" => Some(Crash::Overflow),
         _ => None,
     })
 }
@@ -294,9 +398,43 @@ fn SysTick() {
     WRAPS.fetch_add(1, Ordering::SeqCst);
 }
 
-#[exception]
-unsafe fn HardFault(frame: &ExceptionFrame) -> ! {
-    hprintln!("hard fault: {:?}", frame);
+// The HardFault vector: runs the handler on a fresh handler stack, whatever
+// state the stacks are in (after an overflow the thread's stack pointer is
+// in the guard region), and never looks at the stacked frame, which a
+// failed exception entry may not have written. It replaces cortex-m-rt's
+// default `HardFault`.
+core::arch::global_asm!(
+    ".section .text.HardFault, \"ax\"",
+    ".global HardFault",
+    ".type HardFault, %function",
+    ".thumb_func",
+    "HardFault:",
+    "ldr r0, ={stack}",
+    "add.w r0, r0, #{size}",
+    "msr msp, r0",
+    "b {handler}",
+    stack = sym HANDLER_STACK,
+    size = const HANDLER_STACK_BYTES,
+    handler = sym hard_fault,
+);
+
+/// Reports a hard fault, and whether the statics survived it.
+extern "C" fn hard_fault() -> ! {
+    // SAFETY: reads the fault status registers of the System Control
+    // Block (HFSR, CFSR), which every ARMv7-M core has; reading has no
+    // side effect.
+    let (hfsr, cfsr) = unsafe {
+        (
+            core::ptr::read_volatile(0xE000_ED2C as *const u32),
+            core::ptr::read_volatile(0xE000_ED28 as *const u32),
+        )
+    };
+    hprintln!("hard fault: HFSR={:#010x} CFSR={:#010x}", hfsr, cfsr);
+    if CANARY.load(Ordering::SeqCst) == CANARY_VALUE {
+        hprintln!("hard fault: the statics above the stack are intact");
+    } else {
+        hprintln!("hard fault: the statics were overwritten");
+    }
     fail();
 }
 
