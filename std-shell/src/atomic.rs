@@ -35,7 +35,7 @@
 //! l4kde::atomic::write(&path, b"{\"solved\": true}\n").unwrap();
 //! assert_eq!(std::fs::read(&path).unwrap(), b"{\"solved\": true}\n");
 //! // A failed write leaves the previous file whole.
-//! let failed = l4kde::atomic::write_with(&path, |tmp| {
+//! let failed = l4kde::atomic::write_with(&path, |tmp| -> anyhow::Result<()> {
 //!     std::fs::write(tmp, b"{\"sol")?;
 //!     anyhow::bail!("the encoder gave up")
 //! });
