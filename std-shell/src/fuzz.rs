@@ -131,19 +131,34 @@ fn golden_for(bytes: &[u8]) {
             let _ = e.to_string();
         }
     }
-    #[cfg(feature = "embedded-weights")]
-    for mlp in [
-        l4kde_core::nn::embedded::dubins(),
-        l4kde_core::nn::embedded::trailer(),
-        l4kde_core::nn::embedded::pendulum(),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        if let Err(e) = golden::verify(&mlp, bytes) {
+    for mlp in embedded_networks() {
+        if let Err(e) = golden::verify(mlp, bytes) {
             let _ = e.to_string();
         }
     }
+}
+
+/// The compiled-in networks, parsed once (parsing them for every input
+/// would make the golden target a hundred times slower).
+fn embedded_networks() -> &'static [Mlp<'static>] {
+    static NETWORKS: std::sync::OnceLock<Vec<Mlp<'static>>> = std::sync::OnceLock::new();
+    NETWORKS.get_or_init(|| {
+        #[cfg(feature = "embedded-weights")]
+        {
+            [
+                l4kde_core::nn::embedded::dubins(),
+                l4kde_core::nn::embedded::trailer(),
+                l4kde_core::nn::embedded::pendulum(),
+            ]
+            .into_iter()
+            .flatten()
+            .collect()
+        }
+        #[cfg(not(feature = "embedded-weights"))]
+        {
+            Vec::new()
+        }
+    })
 }
 
 /// A golden-vector file, as given and with a repaired checksum; verified
