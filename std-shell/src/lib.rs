@@ -3,6 +3,8 @@
 //! The std shell around [`l4kde_core`]: scene files, the planning CLI,
 //! datasets, training, quantisation, benchmarks and pictures.
 //!
+//! * [`atomic`]: crash-safe output files (a temporary file renamed into
+//!   place; whole-line appends);
 //! * [`scene`]: TOML scene files → a validated core problem, with errors
 //!   that name the file, the line and the field;
 //! * [`run`]: one planning run (planner and selector chosen by name, a
@@ -16,15 +18,18 @@
 //!   the float network;
 //! * [`evaluate`]: a network against the exact cost, on held-out pairs and
 //!   on real planner queries;
+//! * [`fuzz`]: the fuzz targets, one per reader of outside data;
 //! * [`bench`](mod@bench) runs benchmarks (bench files, parallel runs, resumable
 //!   records), and [`results`] makes the paper's tables and figures from them.
 
 #![deny(missing_docs)]
 
+pub mod atomic;
 pub mod bench;
 pub mod charts;
 pub mod dataset;
 pub mod evaluate;
+pub mod fuzz;
 pub mod golden;
 pub mod mlp;
 pub mod params;

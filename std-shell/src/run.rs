@@ -56,10 +56,15 @@ pub const PLANNERS: &[&str] = &["rrt", "anytime-rrt", "ao-rrt", "sst", "sst-star
 pub const SELECTORS: &[&str] = &["euclidean", "learned", "exact"];
 /// Arena capacity when none is given.
 pub const DEFAULT_CAPACITY: usize = 200_000;
-/// Largest arena `plan` will allocate.
+/// Largest arena `plan` will allocate, in nodes (about 5 GB with the
+/// selector's index for the pendulum; larger asks are refused by name, and
+/// an allocation the machine cannot serve is an error, not an abort).
 pub const MAX_CAPACITY: usize = 50_000_000;
 /// Time limit when neither a time limit nor an iteration limit is given, in s.
 pub const DEFAULT_TIME_LIMIT_S: f64 = 10.0;
+/// Time limits above this many seconds (about 31.7 years), and `inf`,
+/// mean "no time limit".
+pub const MAX_TIME_LIMIT_S: f64 = 1e9;
 /// Slots of AO-EST's density count table.
 pub const AO_EST_COUNTS: usize = 65_536;
 /// Slots of AO-EST's extension cache.
@@ -588,16 +593,8 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
             options.capacity
         )));
     }
-    let time_limit = match (options.time_limit_s, options.max_iterations) {
-        (Some(t), _) if !(t.is_finite() && t > 0.0) => {
-            return Err(RunError::Options(format!(
-                "--time-limit must be a positive number of seconds (got {t})"
-            )))
-        }
-        (Some(t), _) => Some(Duration::from_secs_f64(t)),
-        (None, None) => Some(Duration::from_secs_f64(DEFAULT_TIME_LIMIT_S)),
-        (None, Some(_)) => None,
-    };
+    let time_limit = time_limit(options.time_limit_s, options.max_iterations)
+        .map_err(|m| RunError::Options(format!("--time-limit {m}")))?;
     if !PLANNERS.contains(&planner.as_str()) {
         return Err(RunError::UnknownPlanner {
             name: planner,
@@ -632,6 +629,40 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
     }
 }
 
+/// The wall-clock budget of a run from `--time-limit` seconds:
+///
+/// * NaN, zero or a negative number is refused (the message says why);
+/// * more than [`MAX_TIME_LIMIT_S`] (`1e20`, `inf`) is no limit at all;
+/// * without a time limit the run gets [`DEFAULT_TIME_LIMIT_S`], unless it
+///   has an iteration budget.
+///
+/// ```
+/// use l4kde::run::time_limit;
+/// use std::time::Duration;
+/// assert_eq!(time_limit(Some(2.5), None), Ok(Some(Duration::from_millis(2500))));
+/// assert_eq!(time_limit(Some(1e20), None), Ok(None));
+/// assert_eq!(time_limit(Some(f64::INFINITY), Some(10)), Ok(None));
+/// assert_eq!(time_limit(None, Some(10)), Ok(None));
+/// assert!(time_limit(Some(f64::NAN), None).unwrap_err().contains("NaN"));
+/// assert!(time_limit(Some(-1.0), None).is_err());
+/// ```
+pub fn time_limit(
+    seconds: Option<f64>,
+    max_iterations: Option<u64>,
+) -> Result<Option<Duration>, String> {
+    match seconds {
+        Some(t) if t.is_nan() => Err("must be a number of seconds, not NaN".into()),
+        Some(t) if t <= 0.0 => Err(format!(
+            "must be a positive number of seconds (got {t}); give a huge one (or `inf`) for no limit"
+        )),
+        Some(t) if t > MAX_TIME_LIMIT_S => Ok(None),
+        // Finite and at most 1e9 s: always representable.
+        Some(t) => Ok(Duration::try_from_secs_f64(t).ok()),
+        None if max_iterations.is_some() => Ok(None),
+        None => Ok(Some(Duration::from_secs_f64(DEFAULT_TIME_LIMIT_S))),
+    }
+}
+
 /// A name from the command line, else from the scene, else the default,
 /// with where it came from.
 fn choose(
@@ -660,18 +691,36 @@ struct IndexBuffers<X> {
     heap: Vec<HeapItem>,
 }
 
+/// `n` copies of `value`, or an error naming `what` when the allocator
+/// refuses the memory (instead of aborting the process).
+fn try_vec<T: Clone>(value: T, n: usize, what: &str) -> Result<Vec<T>, RunError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        RunError::Options(format!(
+            "cannot allocate {n} {what} ({} MB): use a smaller --capacity",
+            n.saturating_mul(std::mem::size_of::<T>()) >> 20
+        ))
+    })?;
+    v.resize(n, value);
+    Ok(v)
+}
+
 impl<X: l4kde_core::system::Vector> IndexBuffers<X> {
-    fn for_capacity(capacity: usize) -> IndexBuffers<X> {
+    fn for_capacity(capacity: usize) -> Result<IndexBuffers<X>, RunError> {
         IndexBuffers::with_bucket(capacity, DEFAULT_BUCKET)
     }
 
-    fn with_bucket(capacity: usize, bucket: usize) -> IndexBuffers<X> {
+    fn with_bucket(capacity: usize, bucket: usize) -> Result<IndexBuffers<X>, RunError> {
         let nodes = IndexStorage::<X>::nodes_for(capacity, bucket);
-        IndexBuffers {
-            links: vec![Link::EMPTY; capacity],
-            nodes: vec![KdNode::EMPTY; nodes],
-            heap: vec![HeapItem::EMPTY; nodes + 256],
-        }
+        Ok(IndexBuffers {
+            links: try_vec(Link::EMPTY, capacity, "index links")?,
+            nodes: try_vec(KdNode::EMPTY, nodes, "index cells")?,
+            heap: try_vec(
+                HeapItem::EMPTY,
+                nodes.saturating_add(256),
+                "search heap slots",
+            )?,
+        })
     }
 
     fn storage(&mut self) -> IndexStorage<'_, X> {
@@ -690,11 +739,11 @@ struct WitnessBuffers<X> {
 }
 
 impl<X: l4kde_core::system::Vector> WitnessBuffers<X> {
-    fn for_capacity(capacity: usize) -> WitnessBuffers<X> {
-        WitnessBuffers {
-            slots: vec![Witness::EMPTY; capacity],
-            index: IndexBuffers::with_bucket(capacity, WITNESS_BUCKET),
-        }
+    fn for_capacity(capacity: usize) -> Result<WitnessBuffers<X>, RunError> {
+        Ok(WitnessBuffers {
+            slots: try_vec(Witness::EMPTY, capacity, "witness slots")?,
+            index: IndexBuffers::with_bucket(capacity, WITNESS_BUCKET)?,
+        })
     }
 
     fn parts(&mut self) -> (&mut [Witness<X>], IndexStorage<'_, X>) {
@@ -712,7 +761,7 @@ fn with_selector<S: ShellSystem>(
     ctx: &mut Ctx<'_>,
 ) -> Result<PlanOutcome, RunError> {
     let sys = problem.system();
-    let mut buffers = IndexBuffers::<S::State>::for_capacity(ctx.options.capacity);
+    let mut buffers = IndexBuffers::<S::State>::for_capacity(ctx.options.capacity)?;
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
     match ctx.selector.as_str() {
         "euclidean" => {
@@ -799,7 +848,7 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
         }
         "sst" => {
             let p = ctx.planner_params(SstParams::for_problem(problem), check_sst)?;
-            let mut w = WitnessBuffers::for_capacity(capacity);
+            let mut w = WitnessBuffers::for_capacity(capacity)?;
             let (slots, index) = w.parts();
             let sst = Sst::indexed(p, slots, index, Metric::of(problem.system()))
                 .map_err(witness_index_error)?;
@@ -807,7 +856,7 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
         }
         "sst-star" => {
             let p = ctx.planner_params(SstStarParams::for_problem(problem), check_sst_star)?;
-            let mut w = WitnessBuffers::for_capacity(capacity);
+            let mut w = WitnessBuffers::for_capacity(capacity)?;
             let (slots, index) = w.parts();
             let sst = SstStar::indexed(p, slots, index, Metric::of(problem.system()))
                 .map_err(witness_index_error)?;

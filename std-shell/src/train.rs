@@ -249,14 +249,22 @@ impl ParamGuard for MlpParams {
     fn check_ref(&self) -> Result<&MlpValidParams, MlpParamError> {
         let p = &self.0;
         let err = |m: String| Err(MlpParamError(m));
-        if !(1..=4096).contains(&p.hidden) {
+        // The int8 format's limits, checked before training rather than
+        // after it, at quantisation.
+        let max_width = l4kde_core::nn::format::MAX_WIDTH;
+        let max_depth = l4kde_core::nn::format::MAX_LAYERS - 1;
+        if !(1..=max_width).contains(&p.hidden) {
             return err(format!(
-                "hidden width must be in 1..=4096, got {}",
+                "hidden width must be in 1..={max_width} (the int8 weights format's widest layer), got {}",
                 p.hidden
             ));
         }
-        if !(1..=64).contains(&p.depth) {
-            return err(format!("depth must be in 1..=64, got {}", p.depth));
+        if !(1..=max_depth).contains(&p.depth) {
+            return err(format!(
+                "depth must be in 1..={max_depth} hidden layers (the int8 weights format holds {} layers with the output), got {}",
+                l4kde_core::nn::format::MAX_LAYERS,
+                p.depth
+            ));
         }
         if !(p.learning_rate.is_finite() && p.learning_rate > 0.0 && p.learning_rate < 1.0) {
             return err(format!(
@@ -857,15 +865,15 @@ pub struct TrainSummary {
     pub curve_png: PathBuf,
 }
 
-/// Writes the loss curve as CSV: `epoch,wall_s,train_loss,val_loss`.
+/// Writes the loss curve as CSV: `epoch,wall_s,train_loss,val_loss`
+/// (whole or not at all).
 pub fn write_curve_csv(path: &Path, history: &[EpochRecord]) -> anyhow::Result<()> {
     use anyhow::Context;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let mut f = std::io::BufWriter::new(
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
-    );
+    let mut f = crate::atomic::AtomicFile::create(path)
+        .with_context(|| format!("creating {}", path.display()))?;
     writeln!(f, "epoch,wall_s,train_loss,val_loss")?;
     for r in history {
         writeln!(
@@ -874,7 +882,8 @@ pub fn write_curve_csv(path: &Path, history: &[EpochRecord]) -> anyhow::Result<(
             r.epoch, r.wall_s, r.train_loss, r.val_loss
         )?;
     }
-    f.flush()?;
+    f.commit()
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
@@ -965,8 +974,11 @@ pub fn train_dataset<S: Labeled>(
     if let Some(dir) = opts.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    std::fs::write(&opts.out, &bytes).with_context(|| format!("writing {}", opts.out.display()))?;
-    std::fs::write(&float_json, serde_json::to_string(&float)? + "\n")
+    // Each file is replaced whole (`crate::atomic`): a run killed here
+    // leaves every previous file intact or already replaced, never half.
+    crate::atomic::write(&opts.out, &bytes)
+        .with_context(|| format!("writing {}", opts.out.display()))?;
+    crate::atomic::write(&float_json, serde_json::to_string(&float)? + "\n")
         .with_context(|| format!("writing {}", float_json.display()))?;
     crate::golden::write(&golden_path, &mlp, &golden)
         .with_context(|| format!("writing {}", golden_path.display()))?;
@@ -1016,6 +1028,8 @@ pub fn train_dataset<S: Labeled>(
 /// vectors and the loss curve (CSV and PNG).
 pub fn train_file(opts: &TrainOptions) -> anyhow::Result<TrainSummary> {
     let t0 = Instant::now();
+    // Refuse bad hyper-parameters before reading a possibly large dataset.
+    opts.params().check()?;
     let table = dataset::load_many(&opts.data)?;
     if table.is_for::<DubinsCar>() {
         let data = featurize::<DubinsCar>(&table, opts.features)?;
