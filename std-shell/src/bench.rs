@@ -250,6 +250,9 @@ fn record_of(result: PlanResult, job: &Job, v: &Variant) -> RunRecord {
         max_iterations: result.limits.max_iterations,
         params: result.params,
         planner_params: result.planner_params,
+        scored_per_query: (result.selection.queries > 0)
+            .then_some(result.selection.scored_per_query),
+        progress: result.progress,
         error,
     }
 }

@@ -19,11 +19,14 @@
 //! * [`evaluate`]: a network against the exact cost, on held-out pairs and
 //!   on real planner queries;
 //! * [`fuzz`]: the fuzz targets, one per reader of outside data;
+//! * [`analysis`]: same-run ratios of L4KDE against the standard selector,
+//!   anytime throughput and cost-over-time figures, from bench records;
 //! * [`bench`](mod@bench) runs benchmarks (bench files, parallel runs, resumable
 //!   records), and [`results`] makes the paper's tables and figures from them.
 
 #![deny(missing_docs)]
 
+pub mod analysis;
 pub mod atomic;
 pub mod bench;
 pub mod charts;

@@ -97,6 +97,12 @@ pub struct RunRecord {
     /// Every planner parameter of the run, resolved.
     #[serde(default)]
     pub planner_params: serde_json::Map<String, serde_json::Value>,
+    /// Candidates the node selector scored per query, when recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scored_per_query: Option<f64>,
+    /// Iterations and tree size at 0.25 s, 0.5 s, 1 s, … of the run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub progress: Vec<crate::report::Checkpoint>,
     /// Why the run could not be made; such a record is `N/A` in tables.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -512,7 +518,8 @@ pub fn markdown_table(cells: &[Cell]) -> String {
     out
 }
 
-fn display_planner(p: &str) -> &str {
+/// The paper's name of a planner (`ao-rrt` → `AO-RRT`).
+pub fn display_planner(p: &str) -> &str {
     match p {
         "rrt" => "RRT",
         "ao-rrt" => "AO-RRT",

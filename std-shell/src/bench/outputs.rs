@@ -9,6 +9,9 @@
 //! | `figures/success_<group>.svg/png` | Figures 3 and 4: success over time, per group |
 //! | `figures/payoff.svg/png`, `payoff.csv` | Figure 5: training loss, and the time L4KDE saved |
 //! | `ompl/<group>.log` | OMPL benchmark logs (for `ompl_benchmark_statistics.py`) |
+//! | `ratios.md` | each selector against the standard one, same run: time, iterations, cost per iteration |
+//! | `throughput.md` | iterations per second early and late in runs past 8 s |
+//! | `figures/cost_<group>.svg/png` | median best cost over time of the anytime planners |
 //! | `report.md` | the tables, what is N/A and why, and what was skipped |
 //!
 //! A table or figure without data is skipped with a note in `report.md`.
@@ -64,6 +67,62 @@ const LEGEND: &str = "Time to first solution in s, μ ± σ over the solved runs
 *standard*: Euclidean node selection; *with L4KDE*: the learned selector. \
 N/A: the configuration could not be run (see the notes).";
 
+/// The same-run comparison with the standard selector (`ratios.md`), the
+/// anytime planners' throughput (`throughput.md`) and their median cost
+/// over time (`figures/cost_<group>`), where the records have data for them
+/// (see [`crate::analysis`]).
+fn analyses(
+    out: &Path,
+    records: &[RunRecord],
+    files: &mut Vec<PathBuf>,
+    tables: &mut String,
+) -> Result<()> {
+    use crate::analysis;
+    let rows = analysis::ratio_rows(records);
+    if !rows.is_empty() {
+        let md = format!(
+            "### L4KDE against the standard selector, same run
+
+Medians over seeds (an unsolved run counts at its time limit). Time and iteration ratios: standard over the selector's (> 1: the selector is faster); cost per iteration: the selector's wall time per iteration over the standard one's.
+
+{}",
+            analysis::ratio_table(&rows)
+        );
+        write(out, "ratios.md", &md, files)?;
+        tables.push_str(&md);
+        tables.push('\n');
+    }
+    let rows = analysis::throughput_rows(records);
+    if !rows.is_empty() {
+        let md = format!(
+            "### Throughput of runs that went on past 8 s
+
+Iterations per second in the first 0.5 s and from 2 s to 8 s, medians over seeds.
+
+{}",
+            analysis::throughput_table(&rows)
+        );
+        write(out, "throughput.md", &md, files)?;
+        tables.push_str(&md);
+        tables.push('\n');
+    }
+    for (g, runs) in analysis::cost_figure_groups(records) {
+        let stem = format!("cost_{}", results::slug(&g));
+        save_svg_png(
+            &out.join("figures").join(&stem),
+            (900, 600),
+            &analysis::CostFigure {
+                title: format!("Median best cost over time: {g}"),
+                runs,
+            },
+        )?;
+        for ext in ["svg", "png"] {
+            files.push(Path::new("figures").join(format!("{stem}.{ext}")));
+        }
+    }
+    Ok(())
+}
+
 /// Reads `OUT/runs.jsonl` and writes every table, figure and log.
 pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
     let path = out.join(RUNS_FILE);
@@ -108,6 +167,7 @@ pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
         }
     }
     payoff(out, &records, options, &mut files, &mut notes)?;
+    analyses(out, &records, &mut files, &mut tables)?;
     for f in results::write_ompl_logs(&records, &out.join("ompl"))? {
         files.push(f.strip_prefix(out).map_or(f.clone(), Path::to_path_buf));
     }
