@@ -300,9 +300,17 @@ pub struct CostFigure<'a> {
 /// The planners whose cost improves over a run.
 pub const ANYTIME: [&str; 2] = ["ao-rrt", "anytime-rrt"];
 
+/// One line of a [`CostFigure`]: a planner × selector and its
+/// `(time, median best cost)` points.
+struct CostCurve {
+    planner: String,
+    selector: String,
+    points: Vec<(f64, f64)>,
+}
+
 impl CostFigure<'_> {
-    /// The curves: `(planner, selector, points)`.
-    fn curves(&self, times: &[f64]) -> Vec<(String, String, Vec<(f64, f64)>)> {
+    /// The curves, one per planner × selector.
+    fn curves(&self, times: &[f64]) -> Vec<CostCurve> {
         let mut configs: BTreeMap<(String, String), Vec<&RunRecord>> = BTreeMap::new();
         for r in &self.runs {
             configs
@@ -320,7 +328,11 @@ impl CostFigure<'_> {
                         m.is_finite().then_some((t, m))
                     })
                     .collect();
-                (p, s, pts)
+                CostCurve {
+                    planner: p,
+                    selector: s,
+                    points: pts,
+                }
             })
             .collect()
     }
@@ -340,7 +352,7 @@ impl Chart for CostFigure<'_> {
         let curves = self.curves(&times);
         let (lo, hi) = curves
             .iter()
-            .flat_map(|c| c.2.iter().map(|p| p.1))
+            .flat_map(|c| c.points.iter().map(|p| p.1))
             .fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
         let (lo, hi) = if lo.is_finite() {
             (0.95 * lo, 1.05 * hi.max(lo + 1e-9))
@@ -361,7 +373,12 @@ impl Chart for CostFigure<'_> {
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(err)?;
-        for (planner, selector, pts) in curves {
+        for CostCurve {
+            planner,
+            selector,
+            points: pts,
+        } in curves
+        {
             if pts.is_empty() {
                 continue;
             }
@@ -518,6 +535,6 @@ mod tests {
             runs: g.values().next().unwrap().clone(),
         };
         let c = fig.curves(&[0.5, 2.0, 4.0]);
-        assert_eq!(c[0].2, vec![(2.0, 5.0), (4.0, 4.0)]);
+        assert_eq!(c[0].points, vec![(2.0, 5.0), (4.0, 4.0)]);
     }
 }
