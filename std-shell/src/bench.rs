@@ -39,6 +39,24 @@
 //! before any second seed), so a benchmark stopped half-way still has
 //! every configuration.
 //!
+//! # Shards and merging
+//!
+//! With [`BenchOptions::shard`] `K/N` a benchmark makes only its part of
+//! the runs ([`shard`] says which: every run in exactly one part, each
+//! part with its share of every configuration and about `1/N` of the
+//! estimated cost), so a Slurm job array or GNU parallel can run the `N`
+//! parts anywhere; each writes its own records folder, resumable like an
+//! unsharded one. [`merge::merge`] then checks the parts against the bench
+//! file and joins them into one records file, from which
+//! [`outputs::write_report`] makes the tables an unsharded run makes.
+//!
+//! Every record carries the digest of the settings that made it
+//! ([`RunRecord::settings_digest`]: the limits, the arena capacity, the
+//! first-solution flag and the scene file's bytes). `--resume` refuses a
+//! file with a record of this bench made with other settings, or (with a
+//! shard) a run of another shard, naming its line: the records would
+//! otherwise mix limits, or a merge would find the run twice.
+//!
 //! # Timing
 //!
 //! Runs share the machine: with more jobs than idle cores, wall-clock
@@ -46,15 +64,18 @@
 //! machine, or iteration budgets.
 
 pub mod matrix;
+pub mod merge;
 pub mod outputs;
+pub mod shard;
 
 pub use matrix::{BenchFileError, Matrix, Overrides};
+pub use shard::Shard;
 
 use crate::report::PlanResult;
 use crate::results::{self, Improvement, RunRecord};
 use crate::run::{self, PlanOptions};
 use crate::scene::Scene;
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -77,13 +98,21 @@ pub struct BenchOptions {
     pub jobs: Option<usize>,
     /// Draw a progress bar (on stderr, when it is a terminal).
     pub progress: bool,
+    /// Make only this part of the runs ([`Shard::WHOLE`]: all of them).
+    pub shard: Shard,
 }
 
 /// What a benchmark did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BenchSummary {
-    /// Runs the bench file asks for.
+    /// Runs the bench file asks for (of this shard, when sharded).
     pub planned: usize,
+    /// The shard made.
+    pub shard: Shard,
+    /// Runs of the whole bench, all shards.
+    pub bench_runs: usize,
+    /// This shard's share of the bench's estimated cost (1 unsharded).
+    pub cost_share: f64,
     /// Of those, already in the records file (skipped).
     pub skipped: usize,
     /// Runs made now, `N/A` ones included.
@@ -108,6 +137,8 @@ struct Variant {
     system: String,
     group_params: BTreeMap<String, f64>,
     scene: Result<Scene, String>,
+    /// [`RunRecord::settings_digest`] of its runs.
+    settings: String,
 }
 
 /// One run to make.
@@ -128,6 +159,34 @@ fn raw_system(path: &Path) -> String {
         .unwrap_or_else(|| "unknown".to_string())
 }
 
+/// The digest of what makes a run of `matrix` on the scene file `path`
+/// besides its [`RunKey`](results::RunKey): the time limit, the iteration
+/// budget, the arena capacity, the first-solution flag and the file's
+/// bytes (FNV-1a, 16 hex digits). Seeds, planners and selectors are in the
+/// key, so a bench with more seeds accepts the records of one with fewer.
+fn settings_digest(matrix: &Matrix, path: &Path) -> String {
+    let time = matrix
+        .time_limit_s
+        .filter(|t| *t <= run::MAX_TIME_LIMIT_S)
+        .map_or_else(|| "none".to_string(), |t| format!("{t:?}"));
+    let iterations = matrix
+        .max_iterations
+        .map_or_else(|| "none".to_string(), |n| n.to_string());
+    let mut h = l4kde_core::digest::Fnv64::default();
+    h.bytes(
+        format!(
+            "l4kde run settings 1\ntime_limit_s={time}\nmax_iterations={iterations}\ncapacity={}\nfirst_solution={}\nscene=",
+            matrix.capacity, matrix.first_solution
+        )
+        .as_bytes(),
+    );
+    match std::fs::read(path) {
+        Ok(bytes) => h.bytes(&bytes),
+        Err(e) => h.bytes(format!("unreadable: {}", e.kind()).as_bytes()),
+    }
+    format!("{:016x}", h.finish())
+}
+
 /// Loads every scene with every combination of the sweeps that apply to
 /// its system. A sweep that applies to no scene is an error.
 fn variants(matrix: &Matrix) -> Result<Vec<Variant>> {
@@ -135,6 +194,7 @@ fn variants(matrix: &Matrix) -> Result<Vec<Variant>> {
     let mut used: BTreeSet<&str> = BTreeSet::new();
     let mut any_loaded = false;
     for s in &matrix.scenes {
+        let settings = settings_digest(matrix, &s.path);
         let base = match Scene::load(&s.path) {
             Ok(scene) => scene,
             Err(e) => {
@@ -143,6 +203,7 @@ fn variants(matrix: &Matrix) -> Result<Vec<Variant>> {
                     system: raw_system(&s.path),
                     group_params: BTreeMap::new(),
                     scene: Err(e.to_string()),
+                    settings,
                 });
                 continue;
             }
@@ -179,6 +240,7 @@ fn variants(matrix: &Matrix) -> Result<Vec<Variant>> {
                 system: base.system().name().to_string(),
                 group_params: sets.into_iter().collect(),
                 scene,
+                settings: settings.clone(),
             });
         }
     }
@@ -251,6 +313,7 @@ fn record_of(result: PlanResult, job: &Job, v: &Variant) -> RunRecord {
         params: result.params,
         planner_params: result.planner_params,
         error,
+        settings_digest: Some(v.settings.clone()),
     }
 }
 
@@ -271,6 +334,7 @@ fn na_record(job: &Job, v: &Variant, matrix: &Matrix, error: String) -> RunRecor
         status: "n/a".to_string(),
         max_iterations: matrix.max_iterations,
         error: Some(error),
+        settings_digest: Some(v.settings.clone()),
         ..RunRecord::default()
     }
 }
@@ -343,11 +407,13 @@ fn make(job: &Job, v: &Variant, matrix: &Matrix) -> (RunRecord, bool) {
 /// [`RunKey`](results::RunKey), minus the `N/A` records of runs this
 /// benchmark asks for (`planned`), which are tried again and appended
 /// anew. So however often a benchmark is killed and resumed, its records
-/// hold every run once.
+/// hold every run once. A kept record for which `refuse` gives a reason
+/// refuses the file, naming its line.
 fn open_records(
     path: &Path,
     resume: bool,
     planned: &BTreeSet<results::RunKey>,
+    refuse: &dyn Fn(&RunRecord) -> Option<String>,
 ) -> Result<(File, Vec<RunRecord>, Vec<String>)> {
     let mut warnings = Vec::new();
     let mut existing = Vec::new();
@@ -367,6 +433,9 @@ fn open_records(
                 let key = l.record.key();
                 if last.get(&key) != Some(&i) {
                     continue;
+                }
+                if let Some(why) = refuse(&l.record) {
+                    bail!("{name}:{}: cannot resume: {why}", l.line);
                 }
                 if !l.record.is_run() && planned.contains(&key) {
                     retried += 1;
@@ -406,7 +475,110 @@ fn open_records(
     Ok((file, existing, warnings))
 }
 
-/// Runs the benchmark, appending a record per run to `OUT/runs.jsonl`.
+/// Every run of a bench in the order an unsharded benchmark makes them
+/// (seed by seed: every configuration's first seed, then the second, ...),
+/// with its shard.
+struct Runs {
+    jobs: Vec<Job>,
+    /// The 0-based shard of each job.
+    shard_of: Vec<usize>,
+    /// The estimated cost of each shard, µs.
+    loads: Vec<u64>,
+}
+
+/// The runs of `matrix` on its `variants`, assigned to `shards` shards
+/// ([`shard::assign`], with [`shard::estimated_cost_us`]).
+fn plan_runs(matrix: &Matrix, variants: &[Variant], shards: usize) -> Runs {
+    let limits = shard::RunLimits {
+        time_limit_s: matrix.time_limit_s,
+        max_iterations: matrix.max_iterations,
+        first_solution: matrix.first_solution,
+    };
+    let mut configs: Vec<(usize, &String, &String)> = Vec::new();
+    for vi in 0..variants.len() {
+        for planner in &matrix.planners {
+            for selector in &matrix.selectors {
+                configs.push((vi, planner, selector));
+            }
+        }
+    }
+    let costs: Vec<u64> = configs
+        .iter()
+        .map(|&(vi, planner, selector)| {
+            let v = &variants[vi];
+            match v.scene {
+                Ok(_) => shard::estimated_cost_us(&v.system, planner, selector, limits),
+                // A scene that does not load makes `N/A` records at once.
+                Err(_) => 1,
+            }
+        })
+        .collect();
+    let seeds = matrix.seeds.len();
+    let (by_config, loads) = shard::assign(&costs, seeds, shards);
+    let mut jobs = Vec::with_capacity(configs.len() * seeds);
+    let mut shard_of = Vec::with_capacity(configs.len() * seeds);
+    for (si, &seed) in matrix.seeds.iter().enumerate() {
+        for (c, &(variant, planner, selector)) in configs.iter().enumerate() {
+            jobs.push(Job {
+                variant,
+                planner: planner.clone(),
+                selector: selector.clone(),
+                seed,
+            });
+            shard_of.push(by_config[c * seeds + si]);
+        }
+    }
+    Runs {
+        jobs,
+        shard_of,
+        loads,
+    }
+}
+
+/// A run in words, for errors: `rrt/learned on dubins_forest Ω=1.38, seed 3`.
+pub(crate) fn describe(r: &RunRecord) -> String {
+    format!("{} on {}, seed {}", r.config(), r.group(), r.seed)
+}
+
+/// One run a bench asks for, as [`merge`] checks records against it.
+pub(crate) struct PlannedRun {
+    /// Its key.
+    pub key: results::RunKey,
+    /// The [`RunRecord::settings_digest`] its record must carry.
+    pub settings: String,
+    /// It in words ([`describe`]).
+    pub label: String,
+}
+
+/// Every run `matrix` asks for, in the order an unsharded benchmark makes them.
+pub(crate) fn planned_runs(matrix: &Matrix) -> Result<Vec<PlannedRun>> {
+    let variants = variants(matrix)?;
+    let runs = plan_runs(matrix, &variants, 1);
+    Ok(runs
+        .jobs
+        .iter()
+        .map(|j| {
+            let v = &variants[j.variant];
+            let key = job_key(j, v);
+            let label = describe(&RunRecord {
+                planner: j.planner.clone(),
+                selector: j.selector.clone(),
+                scene: v.name.clone(),
+                group_params: v.group_params.clone(),
+                seed: j.seed,
+                ..RunRecord::default()
+            });
+            PlannedRun {
+                key,
+                settings: v.settings.clone(),
+                label,
+            }
+        })
+        .collect())
+}
+
+/// Runs the benchmark (its shard [`BenchOptions::shard`]), appending a
+/// record per run to `OUT/runs.jsonl`.
 pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
     let start = Instant::now();
     std::fs::create_dir_all(&options.out)
@@ -414,36 +586,67 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
     let path = options.out.join(RUNS_FILE);
     let variants = variants(matrix)?;
 
-    let mut jobs_all = Vec::new();
-    for &seed in &matrix.seeds {
-        for (vi, _) in variants.iter().enumerate() {
-            for planner in &matrix.planners {
-                for selector in &matrix.selectors {
-                    jobs_all.push(Job {
-                        variant: vi,
-                        planner: planner.clone(),
-                        selector: selector.clone(),
-                        seed,
-                    });
-                }
-            }
-        }
-    }
-    let planned: BTreeSet<results::RunKey> = jobs_all
+    let shard = options.shard;
+    let mine = shard.index() - 1;
+    let Runs {
+        jobs: jobs_all,
+        shard_of,
+        loads,
+    } = plan_runs(matrix, &variants, shard.count());
+    // Every run of the bench: its shard and the settings its record has.
+    let bench: BTreeMap<results::RunKey, (usize, &str)> = jobs_all
         .iter()
-        .map(|j| job_key(j, &variants[j.variant]))
+        .zip(&shard_of)
+        .map(|(j, &k)| {
+            let v = &variants[j.variant];
+            (job_key(j, v), (k, v.settings.as_str()))
+        })
         .collect();
-    let (file, existing, warnings) = open_records(&path, options.resume, &planned)?;
+    let planned: BTreeSet<results::RunKey> = bench
+        .iter()
+        .filter(|(_, (k, _))| *k == mine)
+        .map(|(key, _)| key.clone())
+        .collect();
+    let refuse = |r: &RunRecord| -> Option<String> {
+        let (k, settings) = bench.get(&r.key())?;
+        if let Some(d) = r.settings_digest.as_deref().filter(|d| d != settings) {
+            return Some(format!(
+                "the record of {} was made with other run settings than this bench's (settings digest {d}, not {settings}: another time limit, iteration budget, capacity, first_solution or scene file); resume with the bench file and options it was made with, or start afresh without --resume",
+                describe(r)
+            ));
+        }
+        (*k != mine).then(|| {
+            format!(
+                "{} belongs to shard {}/{}, not to {shard}: resume a shard's folder with the --shard it was started with",
+                describe(r),
+                k + 1,
+                shard.count()
+            )
+        })
+    };
+    let (file, existing, warnings) = open_records(&path, options.resume, &planned, &refuse)?;
     let done: BTreeSet<results::RunKey> = existing
         .iter()
         .filter(|r| r.is_run())
         .map(RunRecord::key)
         .collect();
-    let todo: Vec<Job> = jobs_all
+    let in_shard: Vec<Job> = jobs_all
+        .iter()
+        .zip(&shard_of)
+        .filter(|(_, &k)| k == mine)
+        .map(|(j, _)| j.clone())
+        .collect();
+    let todo: Vec<Job> = in_shard
         .iter()
         .filter(|j| !done.contains(&job_key(j, &variants[j.variant])))
         .cloned()
         .collect();
+    let total_cost: u64 = loads.iter().sum();
+    let cost_share = if total_cost == 0 {
+        1.0
+    } else {
+        loads[mine] as f64 / total_cost as f64
+    };
 
     let jobs = options
         .jobs
@@ -528,8 +731,11 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
         .map(|((config, reason), n)| (config, reason, n))
         .collect();
     Ok(BenchSummary {
-        planned: jobs_all.len(),
-        skipped: jobs_all.len() - todo.len(),
+        planned: in_shard.len(),
+        shard,
+        bench_runs: jobs_all.len(),
+        cost_share,
+        skipped: in_shard.len() - todo.len(),
         ran: ran.into_inner(),
         na,
         panicked: panicked.into_inner(),
@@ -547,9 +753,19 @@ impl BenchSummary {
         for w in &self.warnings {
             s.push_str(&format!("warning: {w}\n"));
         }
+        let what = if self.shard.count() > 1 {
+            format!(
+                "shard {}: {} of the bench's {} runs ({:.1} % of its estimated cost)",
+                self.shard,
+                self.planned,
+                self.bench_runs,
+                100.0 * self.cost_share
+            )
+        } else {
+            format!("{} runs in the bench", self.planned)
+        };
         s.push_str(&format!(
-            "{} runs in the bench: {} already done, {} made now ({} N/A) in {:.1} s on {} jobs\n",
-            self.planned,
+            "{what}: {} already done, {} made now ({} N/A) in {:.1} s on {} jobs\n",
             self.skipped,
             self.ran,
             self.na.iter().map(|n| n.2).sum::<usize>(),

@@ -87,6 +87,12 @@
 //! generator seeded from `(seed, chunk index)`, and the chunks are produced in
 //! parallel with rayon and concatenated in order: the file is the same for a
 //! seed whatever the number of threads.
+//!
+//! The same chunks make the stream shardable ([`generate_shard`], `l4kde
+//! dataset --shard K/N`): shard `K` of `N` writes the rows
+//! `⌊(K−1)·samples/N⌋..⌊K·samples/N⌋` of that file, generating only the
+//! chunks they fall in, so the `N` files concatenated in order (`l4kde
+//! train --data` takes them all) hold exactly the unsharded file's rows.
 
 pub mod planner_labels;
 
@@ -583,6 +589,18 @@ pub fn generate_dubins(
     opts: &DatasetOptions,
     progress: &ProgressBar,
 ) -> anyhow::Result<(Table, usize)> {
+    generate_dubins_rows(opts, 0..opts.samples, progress)
+}
+
+/// The rows `rows` of the exact Dubins dataset [`generate_dubins`] makes
+/// for `opts` (the end is cut to `opts.samples`): only the chunks those
+/// rows fall in are generated. The count returned is of the pairs redrawn
+/// before each returned row, so the counts of consecutive ranges add up.
+pub fn generate_dubins_rows(
+    opts: &DatasetOptions,
+    rows: std::ops::Range<usize>,
+    progress: &ProgressBar,
+) -> anyhow::Result<(Table, usize)> {
     opts.sampling.validate()?;
     if opts.turn_rates.is_empty() {
         bail!("at least one turn rate is needed");
@@ -592,18 +610,25 @@ pub fn generate_dubins(
             bail!("turn rates must be positive numbers, got {w}");
         }
     }
-    let chunks = opts.samples.div_ceil(CHUNK);
+    let rows = rows.start.min(opts.samples)..rows.end.min(opts.samples);
+    let chunks = if rows.is_empty() {
+        0..0
+    } else {
+        rows.start / CHUNK..rows.end.div_ceil(CHUNK)
+    };
     let width = Table::for_system::<DubinsCar>().width();
-    let parts: Vec<(Vec<f32>, usize)> = (0..chunks)
+    let parts: Vec<(Vec<f32>, usize)> = chunks
         .into_par_iter()
         .map(|c| {
             let mut rng = chunk_rng(opts.seed, c as u64);
             let n = CHUNK.min(opts.samples - c * CHUNK);
-            let mut data = Vec::with_capacity(n * width);
+            // The rows of this chunk that are asked for.
+            let keep = rows.start.max(c * CHUNK) - c * CHUNK..rows.end.min(c * CHUNK + n) - c * CHUNK;
+            let mut data = Vec::with_capacity(keep.len() * width);
             let mut redrawn = 0;
             let mut row = [0.0f32; 8];
             let mut done = 0;
-            while done < n {
+            while done < keep.end {
                 let w = opts.turn_rates[rng.below(opts.turn_rates.len() as u32) as usize];
                 let (a, b) = opts.sampling.sample_dubins(&mut rng);
                 let params = DubinsParams {
@@ -611,17 +636,21 @@ pub fn generate_dubins(
                     ..DubinsParams::default()
                 };
                 let Some(cost) = dubins_cost(&params, &a, &b) else {
-                    redrawn += 1;
+                    if done >= keep.start {
+                        redrawn += 1;
+                    }
                     continue;
                 };
-                // Validated above, so `new` cannot fail; stay panic-free anyway.
-                let car = DubinsCar::new(params).unwrap_or_default();
-                car.write_row(&a, &b, &mut row);
-                row[7] = cost;
-                data.extend_from_slice(&row);
+                if done >= keep.start {
+                    // Validated above, so `new` cannot fail; stay panic-free anyway.
+                    let car = DubinsCar::new(params).unwrap_or_default();
+                    car.write_row(&a, &b, &mut row);
+                    row[7] = cost;
+                    data.extend_from_slice(&row);
+                }
                 done += 1;
             }
-            progress.inc(n as u64);
+            progress.inc(keep.len() as u64);
             (data, redrawn)
         })
         .collect();
@@ -672,6 +701,44 @@ pub fn generate(opts: &DatasetOptions, progress: bool) -> anyhow::Result<Dataset
     }
     let pb = progress_bar(opts.samples as u64, progress, "pairs");
     let (table, redrawn) = generate_dubins(opts, &pb)?;
+    pb.finish_and_clear();
+    save_and_summarise(&table, &opts.out, redrawn, t0)
+}
+
+/// `l4kde dataset --shard K/N`: writes shard `shard` of the sample stream
+/// [`generate`] would write for `opts` (see the module docs), the rows
+/// [`Shard::rows`](crate::bench::Shard::rows) of `opts.samples`. Only the
+/// exact Dubins labels can be cut this way: a planner-tree set (trailer,
+/// pendulum) is the first `samples` rows of trees whose sizes are known
+/// only once they are grown, so it is refused with the reason.
+pub fn generate_shard(
+    opts: &DatasetOptions,
+    shard: crate::bench::Shard,
+    progress: bool,
+) -> anyhow::Result<DatasetSummary> {
+    let t0 = std::time::Instant::now();
+    if !(1..=MAX_SAMPLES).contains(&opts.samples) {
+        bail!(
+            "--samples must be in 1..={MAX_SAMPLES} (got {})",
+            opts.samples
+        );
+    }
+    if opts.system != DubinsCar::NAME {
+        bail!(
+            "--shard {shard}: only the `dubins` set can be sharded; the `{}` set is the first --samples rows of planner trees whose sizes are known only once they are grown, so a shard cannot know where its rows start (give each job its own --seed instead: `l4kde train --data` takes all the files)",
+            opts.system
+        );
+    }
+    if shard.count() > opts.samples {
+        bail!(
+            "--shard {shard}: more shards than the {} samples; use at most {} shards",
+            opts.samples,
+            opts.samples
+        );
+    }
+    let rows = shard.rows(opts.samples);
+    let pb = progress_bar(rows.len() as u64, progress, "pairs");
+    let (table, redrawn) = generate_dubins_rows(opts, rows, &pb)?;
     pb.finish_and_clear();
     save_and_summarise(&table, &opts.out, redrawn, t0)
 }

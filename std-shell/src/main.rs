@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use l4kde::bench::{self, outputs, BenchOptions, Matrix, Overrides};
+use l4kde::bench::{self, merge, outputs, BenchOptions, Matrix, Overrides, Shard};
 use l4kde::dataset::{self, DatasetOptions, PairSampling};
 use l4kde::evaluate::{self, EvaluateOptions};
 use l4kde::params::parse_assignment;
@@ -77,9 +77,25 @@ struct BenchArgs {
     /// Continue OUT/runs.jsonl: skip the runs already in it.
     #[arg(long)]
     resume: bool,
-    /// Only remake the tables and figures from OUT/runs.jsonl.
-    #[arg(long, conflicts_with_all = ["resume", "quick"])]
+    /// Only remake the tables and figures from OUT/runs.jsonl (with
+    /// --merge: from the shards' records).
+    #[arg(long, conflicts_with = "resume")]
     report_only: bool,
+    /// Make only part K of N of the bench's runs (1-based; every run is in
+    /// one part, each part has its share of every configuration). Each
+    /// part writes OUT/runs.jsonl like a whole bench (--resume works);
+    /// merge the parts with --report-only --merge.
+    #[arg(long, value_name = "K/N", conflicts_with = "report_only")]
+    shard: Option<Shard>,
+    /// With --report-only: merge the records of these shard folders into
+    /// OUT/runs.jsonl, refusing records of another bench or a run twice,
+    /// then write the tables, figures and OMPL logs of the whole bench.
+    #[arg(long, value_name = "DIR", num_args = 1.., requires = "report_only")]
+    merge: Vec<PathBuf>,
+    /// With --merge: merge even when some runs of the bench are in no shard
+    /// folder (the report says so).
+    #[arg(long, requires = "merge")]
+    allow_partial: bool,
     /// Runs in parallel [default: one per core].
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
@@ -117,11 +133,6 @@ fn bench(args: BenchArgs) -> Result<()> {
         loss_curve: args.loss_curve,
         ..outputs::ReportOptions::default()
     };
-    if args.report_only {
-        let r = outputs::write_report(&args.out, &report)?;
-        print_report(&args.out, &r);
-        return Ok(());
-    }
     let overrides = Overrides {
         planners: args.planners,
         selectors: args.selectors,
@@ -131,26 +142,66 @@ fn bench(args: BenchArgs) -> Result<()> {
         time_limit_s: args.time_limit,
         max_iterations: args.max_iterations,
     };
-    let mut matrix = match (&args.matrix, args.quick) {
-        (Some(path), _) => Matrix::load(path)?,
-        (None, true) => Matrix::quick()?,
-        (None, false) => Matrix::command_line(&overrides)?,
+    let given = args.matrix.is_some() || args.quick || overrides != Overrides::default();
+    let load = || -> Result<Matrix> {
+        let mut matrix = match (&args.matrix, args.quick) {
+            (Some(path), _) => Matrix::load(path)?,
+            (None, true) => Matrix::quick()?,
+            (None, false) => Matrix::command_line(&overrides)?,
+        };
+        matrix.apply(&overrides)?;
+        Ok(matrix)
     };
-    matrix.apply(&overrides)?;
+    if args.report_only {
+        if !args.merge.is_empty() {
+            if !given {
+                anyhow::bail!(
+                    "--merge needs the bench the shards ran (its file, or --quick, with the same options) to check their records against"
+                );
+            }
+            let matrix = load()?;
+            report.title = matrix.title.clone();
+            let m = merge::merge(
+                &matrix,
+                &merge::MergeOptions {
+                    inputs: args.merge,
+                    out: args.out.clone(),
+                    allow_partial: args.allow_partial,
+                },
+            )?;
+            out!("{}", m.text());
+            report.notes.extend(m.note());
+        } else if args.matrix.is_some() || args.quick {
+            report.title = load()?.title;
+        }
+        let r = outputs::write_report(&args.out, &report)?;
+        print_report(&args.out, &r);
+        return Ok(());
+    }
+    let matrix = load()?;
     report.title = matrix.title.clone();
     if let Some(jobs) = args.jobs.filter(|j| !(1..=MAX_JOBS).contains(j)) {
         anyhow::bail!("--jobs must be in 1..={MAX_JOBS} (got {jobs})");
     }
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
     let options = BenchOptions {
         out: args.out.clone(),
         resume: args.resume,
         jobs: args.jobs,
         progress: !args.no_progress,
+        shard,
     };
     let summary = bench::run(&matrix, &options)?;
     out!("{}", summary.text());
-    let r = outputs::write_report(&args.out, &report)?;
-    print_report(&args.out, &r);
+    if shard.count() > 1 {
+        // A shard's tables would be a part's; the merge makes the whole's.
+        outln!(
+            "shard {shard} done; the tables come from merging every shard: l4kde bench BENCH --report-only --out DIR --merge SHARD_DIR..."
+        );
+    } else {
+        let r = outputs::write_report(&args.out, &report)?;
+        print_report(&args.out, &r);
+    }
     if summary.panicked > 0 {
         anyhow::bail!("{} runs panicked", summary.panicked);
     }
@@ -314,6 +365,11 @@ struct DatasetArgs {
     /// Fraction of pairs whose goal is uniform in the box (the rest are local).
     #[arg(long, value_name = "FRACTION", default_value_t = 0.2)]
     uniform_share: f32,
+    /// Write only part K of N (1-based) of the pairs this command writes
+    /// without it: rows ⌊(K−1)·samples/N⌋ to ⌊K·samples/N⌋, so the N files
+    /// in order hold the same rows (`dubins` only).
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
 }
 
 fn make_dataset(a: DatasetArgs) -> Result<()> {
@@ -334,7 +390,10 @@ fn make_dataset(a: DatasetArgs) -> Result<()> {
             ..PairSampling::default()
         },
     };
-    let s = dataset::generate(&opts, true)?;
+    let s = match a.shard {
+        Some(shard) => dataset::generate_shard(&opts, shard, true)?,
+        None => dataset::generate(&opts, true)?,
+    };
     outln!(
         "wrote {} pairs to {} in {:.1} s (cost {:.3}..{:.3} s, mean {:.3} s, {} redrawn)",
         s.samples,

@@ -100,6 +100,13 @@ pub struct RunRecord {
     /// Why the run could not be made; such a record is `N/A` in tables.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// Digest (16 hex digits) of what made the run besides its [`RunKey`]:
+    /// the bench's time limit, iteration budget, arena capacity and
+    /// first-solution flag, and the scene file's bytes. Merging shards and
+    /// resuming check it, so records of another bench are not mixed in.
+    /// `None` in records written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings_digest: Option<String>,
 }
 
 /// What identifies a run of a benchmark: planner, selector, scene, the
@@ -187,6 +194,25 @@ fn group_order(a: &RunRecord, b: &RunRecord) -> std::cmp::Ordering {
         }
         a.group_params.len().cmp(&b.group_params.len())
     })
+}
+
+/// Sorts records into the order of the tables: by group (scene, then
+/// parameter values as numbers), planner (paper order), selector, seed.
+/// Records of one run keep their order (the sort is stable). Reports are
+/// made in this order, so they do not depend on the order in which
+/// parallel runs, or the shards of a merged benchmark, finished.
+pub fn sort_canonical(records: &mut [RunRecord]) {
+    records.sort_by(canonical_order);
+}
+
+/// The order of [`sort_canonical`].
+pub fn canonical_order(a: &RunRecord, b: &RunRecord) -> std::cmp::Ordering {
+    group_order(a, b)
+        .then_with(|| planner_rank(&a.planner).cmp(&planner_rank(&b.planner)))
+        .then_with(|| a.planner.cmp(&b.planner))
+        .then_with(|| selector_rank(&a.selector).cmp(&selector_rank(&b.selector)))
+        .then_with(|| a.selector.cmp(&b.selector))
+        .then_with(|| a.seed.cmp(&b.seed))
 }
 
 /// A parameter value as tables show it: two decimals at most, π by name.

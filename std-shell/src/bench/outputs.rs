@@ -12,6 +12,10 @@
 //! | `report.md` | the tables, what is N/A and why, and what was skipped |
 //!
 //! A table or figure without data is skipped with a note in `report.md`.
+//!
+//! The records are taken in [`results::sort_canonical`] order, not file
+//! order, so every file here is the same however the runs were spread
+//! over threads or shards (apart from the times the runs measured).
 
 use super::RUNS_FILE;
 use crate::charts::save_svg_png;
@@ -32,6 +36,8 @@ pub struct ReportOptions {
     pub payoff_planner: String,
     /// The system of Figure 5 (the paper: the pendulum).
     pub payoff_system: String,
+    /// Notes to add to `report.md` (e.g. that a merge is partial).
+    pub notes: Vec<String>,
 }
 
 impl Default for ReportOptions {
@@ -41,6 +47,7 @@ impl Default for ReportOptions {
             loss_curve: None,
             payoff_planner: "ao-rrt".to_string(),
             payoff_system: "pendulum".to_string(),
+            notes: Vec::new(),
         }
     }
 }
@@ -71,7 +78,9 @@ pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
     let mut files = Vec::new();
     let mut notes = Vec::new();
     notes.extend(read.torn_warning(&path.display().to_string()));
-    let records = results::latest_by_key(read.records());
+    notes.extend(options.notes.iter().cloned());
+    let mut records = results::latest_by_key(read.records());
+    results::sort_canonical(&mut records);
     let mut tables = String::new();
 
     let (dubins, others): (Vec<RunRecord>, Vec<RunRecord>) =
