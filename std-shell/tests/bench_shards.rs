@@ -9,9 +9,10 @@
 //! is the same however the machine is loaded; times are masked out of
 //! every comparison.
 //!
-//! The GNU parallel test is `#[ignore]`d (it needs `parallel` on PATH);
-//! CI installs GNU parallel and runs it in its own stage:
-//! `cargo test -p l4kde --test bench_shards -- --ignored`.
+//! The GNU parallel test needs `parallel` on PATH (Debian: `apt-get
+//! install parallel`; `.ci/run` installs it). Without it the test prints
+//! why and passes on a developer's machine, but fails when the environment
+//! variable `CI` is set, so CI cannot skip it silently.
 
 use l4kde::results::{cells, read_records, Cell, RunKey, RunRecord};
 use std::collections::{BTreeMap, BTreeSet};
@@ -47,6 +48,14 @@ const QUICK: &[&str] = &[
     "3000",
 ];
 
+/// `bench` with the value of `option` replaced by `value`.
+fn with<'a>(bench: &[&'a str], option: &str, value: &'a str) -> Vec<&'a str> {
+    let mut args = bench.to_vec();
+    let at = args.iter().position(|a| *a == option).unwrap() + 1;
+    args[at] = value;
+    args
+}
+
 /// A fresh folder under the target's temporary folder.
 fn scratch(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
@@ -57,13 +66,24 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// Runs `l4kde ARGS EXTRA`; ARGS starting with an option are a bench's
+/// (as the scripts take them), so `bench` goes in front, and a bench draws
+/// no progress bar.
 fn l4kde(args: &[&str], extra: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .args(extra)
-        .arg("--no-progress")
-        .output()
-        .expect("the l4kde binary runs")
+    let mut c = Command::new(BIN);
+    let bench = match args.first() {
+        Some(a) if a.starts_with('-') => {
+            c.arg("bench");
+            true
+        }
+        Some(&a) => a == "bench",
+        None => false,
+    };
+    c.args(args).args(extra);
+    if bench {
+        c.arg("--no-progress");
+    }
+    c.output().expect("the l4kde binary runs")
 }
 
 fn text(out: &Output) -> String {
@@ -172,7 +192,13 @@ fn files(dir: &Path) -> BTreeSet<String> {
         for e in std::fs::read_dir(d).unwrap() {
             let p = e.unwrap().path();
             let rel = p.strip_prefix(root).unwrap().display().to_string();
-            if rel.starts_with("shard-") || rel.starts_with("slurm-") || rel == "parallel.log" {
+            // The shards' folders and logs, and the records a merge
+            // made again (resumed shards) moved aside.
+            if rel.starts_with("shard-")
+                || rel.starts_with("slurm-")
+                || rel == "parallel.log"
+                || rel == "runs.jsonl.previous"
+            {
                 continue;
             }
             if p.is_dir() {
@@ -338,16 +364,8 @@ fn a_shard_resumes_alone_and_refuses_another_shards_folder() {
         "{e}"
     );
     let e = refused(
-        SMALL,
-        &[
-            "--shard",
-            "2/3",
-            "--out",
-            s(&shards[1]),
-            "--resume",
-            "--max-iterations",
-            "2000",
-        ],
+        &with(SMALL, "--max-iterations", "2000"),
+        &["--shard", "2/3", "--out", s(&shards[1]), "--resume"],
     );
     assert!(
         e.contains("runs.jsonl:1: cannot resume: the record of ")
@@ -381,7 +399,7 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
 
     // Another bench: other seeds, other limits.
     let e = refused(
-        &[SMALL, &["--seeds", "2"]].concat(),
+        &with(SMALL, "--seeds", "2"),
         &["--report-only", "--out", s(&out), "--merge", s(&shards[0])],
     );
     assert!(
@@ -398,7 +416,7 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
         "{e}"
     );
     let e = refused(
-        &[SMALL, &["--max-iterations", "2999"]].concat(),
+        &with(SMALL, "--max-iterations", "2999"),
         &["--report-only", "--out", s(&out), "--merge", s(&shards[0])],
     );
     assert!(
@@ -670,13 +688,18 @@ fn the_slurm_script_submits_an_array_and_a_merge_behind_it() {
 /// README's one-liner, `scripts/bench-parallel.sh`), merged, equals the
 /// unsharded run.
 #[test]
-#[ignore = "needs GNU parallel; CI runs it: cargo test -p l4kde --test bench_shards -- --ignored"]
 fn the_quick_bench_in_three_shards_through_gnu_parallel_equals_the_unsharded_run() {
     let found = Command::new("parallel").arg("--version").output();
-    assert!(
-        found.is_ok_and(|o| o.status.success()),
-        "GNU parallel is not installed (Debian: apt-get install parallel)"
-    );
+    if !found.is_ok_and(|o| o.status.success()) {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "GNU parallel is not installed, and CI must run this test (Debian: apt-get install --no-install-recommends parallel)"
+        );
+        eprintln!(
+            "skipped: GNU parallel is not installed (Debian: apt-get install --no-install-recommends parallel); CI runs this test"
+        );
+        return;
+    }
     let whole = reference("quick", QUICK);
     assert_eq!(records(&whole).len(), 48);
     let out = scratch("parallel");
