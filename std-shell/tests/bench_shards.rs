@@ -37,11 +37,11 @@ const SMALL: &[&str] = &[
 ];
 const SMALL_RUNS: usize = 24;
 
-/// The quick bench of the CI test: every planner, 2 seeds (48 runs).
+/// The quick bench of the CI test (every planner, both selectors, two
+/// turn rates, three seeds: 72 runs), its half-second time limit replaced
+/// by an iteration budget.
 const QUICK: &[&str] = &[
     "--quick",
-    "--seeds",
-    "2",
     "--time-limit",
     "inf",
     "--max-iterations",
@@ -701,7 +701,7 @@ fn the_quick_bench_in_three_shards_through_gnu_parallel_equals_the_unsharded_run
         return;
     }
     let whole = reference("quick", QUICK);
-    assert_eq!(records(&whole).len(), 48);
+    assert_eq!(records(&whole).len(), 72);
     let out = scratch("parallel");
     let o = Command::new("bash")
         .arg(script("bench-parallel.sh"))
@@ -716,7 +716,7 @@ fn the_quick_bench_in_three_shards_through_gnu_parallel_equals_the_unsharded_run
     for k in 1..=3 {
         assert!(stdout.contains(&format!("{k}\tshard {k}/3: ")), "{stdout}");
     }
-    assert!(stdout.contains("merged 48 of the bench's 48 runs"), "{stdout}");
+    assert!(stdout.contains("merged 72 of the bench's 72 runs"), "{stdout}");
     assert_same_results(&whole, &out);
     // Run again, it resumes: every shard finds all its runs done.
     let o = Command::new("bash")
