@@ -623,7 +623,8 @@ pub fn generate_dubins_rows(
             let mut rng = chunk_rng(opts.seed, c as u64);
             let n = CHUNK.min(opts.samples - c * CHUNK);
             // The rows of this chunk that are asked for.
-            let keep = rows.start.max(c * CHUNK) - c * CHUNK..rows.end.min(c * CHUNK + n) - c * CHUNK;
+            let keep =
+                rows.start.max(c * CHUNK) - c * CHUNK..rows.end.min(c * CHUNK + n) - c * CHUNK;
             let mut data = Vec::with_capacity(keep.len() * width);
             let mut redrawn = 0;
             let mut row = [0.0f32; 8];

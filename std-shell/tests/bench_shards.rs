@@ -40,13 +40,7 @@ const SMALL_RUNS: usize = 24;
 /// The quick bench of the CI test (every planner, both selectors, two
 /// turn rates, three seeds: 72 runs), its half-second time limit replaced
 /// by an iteration budget.
-const QUICK: &[&str] = &[
-    "--quick",
-    "--time-limit",
-    "inf",
-    "--max-iterations",
-    "3000",
-];
+const QUICK: &[&str] = &["--quick", "--time-limit", "inf", "--max-iterations", "3000"];
 
 /// `bench` with the value of `option` replaced by `value`.
 fn with<'a>(bench: &[&'a str], option: &str, value: &'a str) -> Vec<&'a str> {
@@ -313,7 +307,9 @@ fn shards_partition_the_bench_and_merge_into_the_unsharded_tables() {
         let out = merge(SMALL, &merged, &shards, &[]);
         assert!(out.status.success(), "{}", text(&out));
         assert!(
-            text(&out).contains(&format!("merged {SMALL_RUNS} of the bench's {SMALL_RUNS} runs")),
+            text(&out).contains(&format!(
+                "merged {SMALL_RUNS} of the bench's {SMALL_RUNS} runs"
+            )),
             "{}",
             text(&out)
         );
@@ -321,7 +317,10 @@ fn shards_partition_the_bench_and_merge_into_the_unsharded_tables() {
         // The merged folder is an ordinary one: its report remakes the same.
         let md = std::fs::read_to_string(merged.join("table1.md")).unwrap();
         ok(SMALL, &["--report-only", "--out", s(&merged)]);
-        assert_eq!(std::fs::read_to_string(merged.join("table1.md")).unwrap(), md);
+        assert_eq!(
+            std::fs::read_to_string(merged.join("table1.md")).unwrap(),
+            md
+        );
     }
 }
 
@@ -346,7 +345,10 @@ fn a_shard_resumes_alone_and_refuses_another_shards_folder() {
         stdout.contains(&format!("{} already done, 2 made now", n - 2)),
         "{stdout}"
     );
-    assert!(stdout.contains("dropped an incomplete last line"), "{stdout}");
+    assert!(
+        stdout.contains("dropped an incomplete last line"),
+        "{stdout}"
+    );
     let merged = dir.join("merged");
     let out = merge(SMALL, &merged, &shards, &[]);
     assert!(out.status.success(), "{}", text(&out));
@@ -386,7 +388,7 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
     // A shard missing: refused, or merged with a note when allowed.
     let e = text(&merge(SMALL, &out, &shards[..2], &[]));
     assert!(
-        e.contains(&format!("runs of bench/quick.toml are in none of the merged folders"))
+        e.contains("runs of bench/quick.toml are in none of the merged folders")
             && e.contains("--resume")
             && e.contains("--allow-partial"),
         "{e}"
@@ -439,7 +441,10 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
     ));
     assert!(
         e.contains(&format!("{}:1: ", name(&copy)))
-            && e.contains(&format!("is recorded twice: also at {}:2", name(&shards[0]))),
+            && e.contains(&format!(
+                "is recorded twice: also at {}:2",
+                name(&shards[0])
+            )),
         "{e}"
     );
     let e = text(&merge(
@@ -454,18 +459,22 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
     let mut r: serde_json::Value = serde_json::from_str(line2).unwrap();
     r.as_object_mut().unwrap().remove("settings_digest");
     std::fs::write(copy.join("runs.jsonl"), format!("{r}\n")).unwrap();
-    let e = text(&merge(SMALL, &out, &[copy.clone()], &[]));
+    let e = text(&merge(SMALL, &out, std::slice::from_ref(&copy), &[]));
     assert!(
         e.contains(&format!("{}:1: ", name(&copy))) && e.contains("has no settings digest"),
         "{e}"
     );
-    std::fs::write(copy.join("runs.jsonl"), format!("{line2}\n{{\"scene\":\n{line2}\n")).unwrap();
-    let e = text(&merge(SMALL, &out, &[copy.clone()], &[]));
+    std::fs::write(
+        copy.join("runs.jsonl"),
+        format!("{line2}\n{{\"scene\":\n{line2}\n"),
+    )
+    .unwrap();
+    let e = text(&merge(SMALL, &out, std::slice::from_ref(&copy), &[]));
     assert!(
         e.contains(&format!("{}:2: not a benchmark record", name(&copy))),
         "{e}"
     );
-    let e = text(&merge(SMALL, &out, &[dir.clone()], &[]));
+    let e = text(&merge(SMALL, &out, std::slice::from_ref(&dir), &[]));
     assert!(e.contains("has no runs.jsonl"), "{e}");
     let e = text(&merge(SMALL, &out, &[dir.join("nowhere")], &[]));
     assert!(e.contains("cannot open the shard folder"), "{e}");
@@ -474,7 +483,14 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
     let e = text(&merge(SMALL, &shards[0], &shards, &[]));
     assert!(e.contains("is also a folder to merge"), "{e}");
     let e = refused(
-        &["bench", "--report-only", "--out", s(&out), "--merge", s(&shards[0])],
+        &[
+            "bench",
+            "--report-only",
+            "--out",
+            s(&out),
+            "--merge",
+            s(&shards[0]),
+        ],
         &[],
     );
     assert!(e.contains("--merge needs the bench the shards ran"), "{e}");
@@ -496,12 +512,23 @@ fn bad_shard_specs_are_refused_with_the_reason() {
             vec!["dataset", "--samples", "10", "--out", "never.csv"],
         ] {
             let e = refused(&cmd, &["--shard", spec]);
-            assert!(e.contains("--shard <K/N>") && e.contains(why), "{spec}: {e}");
+            assert!(
+                e.contains("--shard <K/N>") && e.contains(why),
+                "{spec}: {e}"
+            );
         }
     }
     assert!(!out.join("runs.jsonl").exists());
     let e = refused(
-        &["bench", "--quick", "--shard", "1/2", "--report-only", "--out", s(&out)],
+        &[
+            "bench",
+            "--quick",
+            "--shard",
+            "1/2",
+            "--report-only",
+            "--out",
+            s(&out),
+        ],
         &[],
     );
     assert!(e.contains("cannot be used with"), "{e}");
@@ -515,7 +542,10 @@ fn dataset_shards_concatenate_to_the_unsharded_file_and_train_the_same_network()
     let samples = 2 * l4kde::dataset::CHUNK + 1234;
     let n = samples.to_string();
     let data = |out: &Path, extra: &[&str]| {
-        ok(&["dataset", "--samples", &n, "--seed", "4", "--out", s(out)], extra)
+        ok(
+            &["dataset", "--samples", &n, "--seed", "4", "--out", s(out)],
+            extra,
+        )
     };
     let whole = dir.join("whole.csv");
     data(&whole, &[]);
@@ -542,15 +572,27 @@ fn dataset_shards_concatenate_to_the_unsharded_file_and_train_the_same_network()
     let train = |data: &str, out: &Path| {
         ok(
             &[
-                "train", "--data", data, "--out", s(out), "--hidden", "8", "--depth", "2",
-                "--epochs", "2",
+                "train",
+                "--data",
+                data,
+                "--out",
+                s(out),
+                "--hidden",
+                "8",
+                "--depth",
+                "2",
+                "--epochs",
+                "2",
             ],
             &[],
         )
     };
     let (w1, w3) = (dir.join("whole.l4w"), dir.join("parts.l4w"));
     let summary = train(s(&whole), &w1);
-    assert!(summary.contains(&format!("\"samples\": {samples}")), "{summary}");
+    assert!(
+        summary.contains(&format!("\"samples\": {samples}")),
+        "{summary}"
+    );
     let list: Vec<&str> = parts.iter().map(|p| s(p)).collect();
     train(&list.join(","), &w3);
     assert_eq!(
@@ -561,7 +603,15 @@ fn dataset_shards_concatenate_to_the_unsharded_file_and_train_the_same_network()
 
     // What cannot be sharded is refused with the reason.
     let e = refused(
-        &["dataset", "--system", "trailer", "--samples", "100", "--out", s(&dir.join("t.csv"))],
+        &[
+            "dataset",
+            "--system",
+            "trailer",
+            "--samples",
+            "100",
+            "--out",
+            s(&dir.join("t.csv")),
+        ],
         &["--shard", "1/2"],
     );
     assert!(e.contains("only the `dubins` set can be sharded"), "{e}");
@@ -657,16 +707,29 @@ fn the_slurm_script_submits_an_array_and_a_merge_behind_it() {
     let jobs = std::fs::read_to_string(dir.join("sbatch.log.out")).unwrap_or_default();
     assert!(o.status.success(), "{}\n{calls}\n{jobs}", text(&o));
     assert!(
-        text(&o).contains("submitted the shards as job array 101 (tasks 1-4) and the merge as job 102"),
+        text(&o)
+            .contains("submitted the shards as job array 101 (tasks 1-4) and the merge as job 102"),
         "{}",
         text(&o)
     );
     let calls: Vec<&str> = calls.lines().collect();
     assert_eq!(calls.len(), 2, "{calls:?}");
-    assert!(calls[0].starts_with("sbatch --parsable --partition=test --time=0:10:00 --array=1-4 --output="), "{}", calls[0]);
-    assert!(calls[1].contains("--dependency=afterok:101 --export=ALL,L4KDE_SLURM_MERGE=1"), "{}", calls[1]);
+    assert!(
+        calls[0]
+            .starts_with("sbatch --parsable --partition=test --time=0:10:00 --array=1-4 --output="),
+        "{}",
+        calls[0]
+    );
+    assert!(
+        calls[1].contains("--dependency=afterok:101 --export=ALL,L4KDE_SLURM_MERGE=1"),
+        "{}",
+        calls[1]
+    );
     for k in 1..=4 {
-        assert!(out.join(format!("shard-{k}/runs.jsonl")).is_file(), "{jobs}");
+        assert!(
+            out.join(format!("shard-{k}/runs.jsonl")).is_file(),
+            "{jobs}"
+        );
     }
     assert_same_results(&whole, &out);
 
@@ -680,7 +743,10 @@ fn the_slurm_script_submits_an_array_and_a_merge_behind_it() {
     let o = submit(Some("3"));
     assert!(o.status.success(), "{}", text(&o));
     let jobs = std::fs::read_to_string(dir.join("sbatch.log.out")).unwrap();
-    assert!(jobs.contains("shard 3/4: ") && jobs.contains(": 2 already done, "), "{jobs}");
+    assert!(
+        jobs.contains("shard 3/4: ") && jobs.contains(": 2 already done, "),
+        "{jobs}"
+    );
     assert_same_results(&whole, &out);
 }
 
@@ -716,7 +782,10 @@ fn the_quick_bench_in_three_shards_through_gnu_parallel_equals_the_unsharded_run
     for k in 1..=3 {
         assert!(stdout.contains(&format!("{k}\tshard {k}/3: ")), "{stdout}");
     }
-    assert!(stdout.contains("merged 72 of the bench's 72 runs"), "{stdout}");
+    assert!(
+        stdout.contains("merged 72 of the bench's 72 runs"),
+        "{stdout}"
+    );
     assert_same_results(&whole, &out);
     // Run again, it resumes: every shard finds all its runs done.
     let o = Command::new("bash")

@@ -99,8 +99,11 @@ pub fn merge(matrix: &Matrix, options: &MergeOptions) -> Result<MergeSummary> {
         bail!("--merge: no shard folders given");
     }
     let planned = planned_runs(matrix)?;
-    let by_key: BTreeMap<&RunKey, usize> =
-        planned.iter().enumerate().map(|(i, p)| (&p.key, i)).collect();
+    let by_key: BTreeMap<&RunKey, usize> = planned
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (&p.key, i))
+        .collect();
     let bench = &matrix.source;
 
     // The output folder must not be an input, nor an input listed twice.

@@ -32,8 +32,8 @@
 //! are the unsharded file's rows.
 
 use crate::run;
-use std::collections::BinaryHeap;
 use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::fmt;
 use std::ops::Range;
 use std::str::FromStr;
@@ -393,9 +393,6 @@ mod tests {
         assert_eq!(estimated_cost_us("trailer", "sst", "learned", short), 8_420);
         assert_eq!(estimated_cost_us("dubins", "ao-est", "learned", first), 1);
         assert_eq!(estimated_cost_us("dubins", "magic", "euclidean", first), 1);
-        assert_eq!(
-            estimated_cost_us("robot", "rrt", "learned", first),
-            300_000
-        );
+        assert_eq!(estimated_cost_us("robot", "rrt", "learned", first), 300_000);
     }
 }
