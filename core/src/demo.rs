@@ -53,9 +53,11 @@
 //! ```
 
 use crate::digest::tree_digest;
-use crate::index::{IndexArrays, Metric};
+use crate::index::{IndexArrays, IndexStorage, Metric};
 use crate::nn::format::WeightsError;
+use crate::nn::features::MAX_FEATURES;
 use crate::nn::golden::{self, GoldenMismatch};
+use crate::nn::mlp::Mlp;
 use crate::plan::anytime_rrt::{AnytimeRrt, AnytimeRrtParams};
 use crate::plan::ao_est::{AoEst, AoEstParams, EstCandidate, NoSelector};
 use crate::plan::ao_rrt::{AoRrt, AoRrtParams};
@@ -69,7 +71,7 @@ use crate::select::indexed::IndexedSelector;
 use crate::select::learned::LearnedScorer;
 use crate::select::NodeSelector;
 use crate::system::dubins::{DubinsCar, DubinsParams, ParamError};
-use crate::system::{PositionGoal, System};
+use crate::system::{PositionGoal, Prepared, System};
 use crate::tree::{Node, Tree};
 use crate::world::{Obstacle, World, WorldError};
 use core::fmt;
@@ -95,22 +97,91 @@ pub const DEMO_CACHE: usize = 32;
 /// A Dubins car's AO-EST cache slot.
 pub type DubinsCandidate = EstCandidate<[f32; 3], [f32; 2]>;
 
-/// Everything the demo runs plan in (see the module docs); one run uses
-/// the parts its planner and selector need.
+/// Everything the demo runs plan in (see the module docs): the tree, its
+/// kd-tree, and the part that only some runs need ([`DemoParts`]).
 #[derive(Debug)]
 pub struct DemoStorage {
     /// The tree's slots.
     pub nodes: [DubinsNode; DEMO_CAPACITY],
-    /// SST's witnesses.
-    pub witnesses: [Witness<[f32; 3]>; DEMO_WITNESSES],
-    /// The witnesses' kd-tree.
-    pub witness_index: IndexArrays<[f32; 3], DEMO_WITNESSES, DEMO_WITNESS_POOL, DEMO_HEAP>,
-    /// The tree's kd-tree.
+    /// The tree's kd-tree (every selector searches it).
     pub tree_index: IndexArrays<[f32; 3], DEMO_CAPACITY, DEMO_INDEX_POOL, DEMO_HEAP>,
-    /// AO-EST's density table.
-    pub counts: [u32; DEMO_COUNTS],
-    /// AO-EST's extension cache.
-    pub cache: [DubinsCandidate; DEMO_CACHE],
+    /// What the current run's planner or selector needs besides.
+    pub parts: DemoParts,
+}
+
+/// The storage that only some demo runs need, one kind at a time: SST's
+/// witnesses, AO-EST's tables, or the learned selector's prepared
+/// quantities of every node. They share their memory, which is what lets
+/// the prepared cache (16 B per node) fit the LM3S6965 beside the tree.
+///
+/// `repr(u32)` with [`DemoParts::Empty`] first: a zeroed `DemoParts` is
+/// `Empty` (the firmware keeps its storage in zeroed `.bss`).
+#[derive(Debug)]
+#[repr(u32)]
+#[allow(clippy::large_enum_variant)]
+pub enum DemoParts {
+    /// Nothing yet.
+    Empty = 0,
+    /// SST's and SST\*'s witnesses with their kd-tree.
+    Sst {
+        /// The witness slots.
+        witnesses: [Witness<[f32; 3]>; DEMO_WITNESSES],
+        /// Their kd-tree.
+        index: IndexArrays<[f32; 3], DEMO_WITNESSES, DEMO_WITNESS_POOL, DEMO_HEAP>,
+    },
+    /// AO-EST's density table and extension cache.
+    Est {
+        /// The density counts.
+        counts: [u32; DEMO_COUNTS],
+        /// The extension cache.
+        cache: [DubinsCandidate; DEMO_CACHE],
+    },
+    /// The learned selector's [`Prepared`] quantities, one per node id
+    /// ([`IndexedSelector::with_prepared`]).
+    Prepared([Prepared; DEMO_CAPACITY]),
+}
+
+impl DemoParts {
+    /// The witness storage, set up (emptied) unless it already is.
+    fn sst(&mut self) -> Option<(&mut [Witness<[f32; 3]>], IndexStorage<'_, [f32; 3]>)> {
+        if !matches!(self, DemoParts::Sst { .. }) {
+            *self = DemoParts::Sst {
+                witnesses: [Witness::EMPTY; DEMO_WITNESSES],
+                index: IndexArrays::new(),
+            };
+        }
+        match self {
+            DemoParts::Sst { witnesses, index } => Some((&mut witnesses[..], index.storage())),
+            _ => None,
+        }
+    }
+
+    /// AO-EST's tables, set up unless they already are.
+    fn est(&mut self) -> Option<(&mut [u32], &mut [DubinsCandidate])> {
+        if !matches!(self, DemoParts::Est { .. }) {
+            *self = DemoParts::Est {
+                counts: [0; DEMO_COUNTS],
+                cache: [DubinsCandidate::EMPTY; DEMO_CACHE],
+            };
+        }
+        match self {
+            DemoParts::Est { counts, cache } => Some((&mut counts[..], &mut cache[..])),
+            _ => None,
+        }
+    }
+
+    /// The prepared-quantities cache, set up unless it already is (its
+    /// contents need no reset: a selector writes a node's entry when it
+    /// indexes the node).
+    fn prepared(&mut self) -> Option<&mut [Prepared]> {
+        if !matches!(self, DemoParts::Prepared(_)) {
+            *self = DemoParts::Prepared([[0.0; 4]; DEMO_CAPACITY]);
+        }
+        match self {
+            DemoParts::Prepared(p) => Some(&mut p[..]),
+            _ => None,
+        }
+    }
 }
 
 impl DemoStorage {
@@ -121,21 +192,18 @@ impl DemoStorage {
     pub const fn new() -> Self {
         DemoStorage {
             nodes: [DubinsNode::EMPTY; DEMO_CAPACITY],
-            witnesses: [Witness::EMPTY; DEMO_WITNESSES],
-            witness_index: IndexArrays::new(),
             tree_index: IndexArrays::new(),
-            counts: [0; DEMO_COUNTS],
-            cache: [DubinsCandidate::EMPTY; DEMO_CACHE],
+            parts: DemoParts::Empty,
         }
     }
 }
 
-/// The firmware's stack peak on the Cortex-M3, rounded up (14 360 B
-/// measured by `tests/firmware/run.sh`).
-const FIRMWARE_STACK: usize = 14_500;
+/// The firmware's stack peak on the Cortex-M3, rounded up (measured by
+/// `tests/firmware/run.sh`).
+const FIRMWARE_STACK: usize = 10_000;
 
-// The storage, the firmware's stack and 2 KiB to spare must fit the
-// LM3S6965's 64 KiB of RAM.
+// The storage, the firmware's stack, its 1 KiB exception stack and 1 KiB
+// to spare must fit the LM3S6965's 64 KiB of RAM.
 const _: () = assert!(
     DemoStorage::BYTES + FIRMWARE_STACK + 2048 <= 64 * 1024,
     "the demo storage outgrew the LM3S6965"
@@ -299,8 +367,11 @@ pub struct DemoRun {
 /// target must report rather than crash on); the anytime planners use
 /// their whole budget ([`DEMO_ANYTIME_ITERATIONS`], [`DEMO_SST_ITERATIONS`];
 /// SST\* may fill its witness slots first), and AO-EST, which explores
-/// before it exploits, fills the tree before it reaches the goal.
-pub const DEMO_RUNS: [DemoRun; 9] = [
+/// before it exploits, fills the tree before it reaches the goal. The last
+/// three plan with the learned selector: RRT to its first solution (seed
+/// 5: with seed 7 it fills the tree first), AO-RRT for its budget, and
+/// SST until its witness slots are full.
+pub const DEMO_RUNS: [DemoRun; 11] = [
     DemoRun::rrt_euclidean(5),
     DemoRun::rrt_euclidean(8),
     DemoRun::rrt_euclidean(17),
@@ -309,16 +380,13 @@ pub const DEMO_RUNS: [DemoRun; 9] = [
     DemoRun::anytime(DemoPlanner::Sst, 7, DEMO_SST_ITERATIONS),
     DemoRun::anytime(DemoPlanner::SstStar, 7, DEMO_SST_ITERATIONS),
     DemoRun::anytime(DemoPlanner::AoEst, 7, DEMO_ANYTIME_ITERATIONS),
-    DemoRun::rrt_learned(7, DEMO_LEARNED_ITERATIONS),
+    DemoRun::rrt_learned(5, DEMO_MAX_ITERATIONS),
+    DemoRun::anytime(DemoPlanner::AoRrt, 7, DEMO_ANYTIME_ITERATIONS).learned(),
+    DemoRun::anytime(DemoPlanner::Sst, 7, DEMO_SST_ITERATIONS).learned(),
 ];
 
 /// Iteration budget of the RRT demo runs.
 pub const DEMO_MAX_ITERATIONS: u64 = 20_000;
-
-/// Iteration budget of the learned demo run: a Cortex-M3 without an FPU
-/// evaluates the network in about 10⁵ instructions, so the run stops early
-/// to keep the firmware test short.
-pub const DEMO_LEARNED_ITERATIONS: u64 = 250;
 
 /// Iteration budget of the Anytime-RRT, AO-RRT and AO-EST demo runs.
 pub const DEMO_ANYTIME_ITERATIONS: u64 = 800;
@@ -347,6 +415,14 @@ impl DemoRun {
             selector: DemoSelector::Learned,
             max_iterations,
             ..DemoRun::rrt_euclidean(seed)
+        }
+    }
+
+    /// This run with the learned selector.
+    pub const fn learned(self) -> Self {
+        DemoRun {
+            selector: DemoSelector::Learned,
+            ..self
         }
     }
 
@@ -460,70 +536,128 @@ where
     }
 }
 
+/// The tree's kd-tree storage of the demo.
+type TreeIndex = IndexArrays<[f32; 3], DEMO_CAPACITY, DEMO_INDEX_POOL, DEMO_HEAP>;
+
 /// Performs one demo run in `storage`.
 pub fn run_demo(run: &DemoRun, storage: &mut DemoStorage) -> Result<DemoResult, DemoError> {
     let problem = run.scene.problem()?;
-    let car = problem.system();
+    let metric = Metric::of(problem.system());
     let DemoStorage {
         nodes,
-        witnesses,
-        witness_index,
         tree_index,
-        counts,
-        cache,
+        parts,
     } = storage;
     let nodes = &mut nodes[..];
-    let metric = Metric::of(car);
-    // The Euclidean runs select through the tree's kd-tree: the same
-    // answers as a full scan, at a fraction of its cost on a small core.
-    macro_rules! euclidean {
+    // The learned selector of a planner that needs nothing else keeps
+    // every node's prepared quantities in `parts`.
+    let learned = run.selector == DemoSelector::Learned;
+    macro_rules! prepared {
         () => {
-            IndexedSelector::new(car, EuclideanScorer, tree_index.storage())
-                .map_err(DemoError::Index)?
+            if learned {
+                Some(parts.prepared().ok_or(DemoError::Unsupported)?)
+            } else {
+                None
+            }
         };
     }
-    let result = match (run.planner, run.selector) {
-        (DemoPlanner::Rrt, DemoSelector::Euclidean) => run_with(
-            *run,
-            &problem,
-            &mut Rrt::default(),
-            &mut euclidean!(),
-            nodes,
-        ),
-        (DemoPlanner::Rrt, DemoSelector::Learned) => {
-            let mlp = crate::nn::embedded::dubins().map_err(DemoError::Weights)?;
-            let scorer = LearnedScorer::new::<DubinsCar>(mlp).map_err(DemoError::Weights)?;
-            let mut sel = IndexedSelector::new(car, scorer, tree_index.storage())
-                .map_err(DemoError::Index)?;
-            run_with(*run, &problem, &mut Rrt::default(), &mut sel, nodes)
+    match run.planner {
+        DemoPlanner::Rrt => {
+            let prepared = prepared!();
+            plan(run, &problem, &mut Rrt::default(), nodes, tree_index, prepared)
         }
-        (DemoPlanner::AnytimeRrt, DemoSelector::Euclidean) => {
+        DemoPlanner::AnytimeRrt => {
+            let prepared = prepared!();
             let mut p = AnytimeRrt::new(AnytimeRrtParams::default());
-            run_with(*run, &problem, &mut p, &mut euclidean!(), nodes)
+            plan(run, &problem, &mut p, nodes, tree_index, prepared)
         }
-        (DemoPlanner::AoRrt, DemoSelector::Euclidean) => {
+        DemoPlanner::AoRrt => {
+            let prepared = prepared!();
             let mut p = AoRrt::new(AoRrtParams::default());
-            run_with(*run, &problem, &mut p, &mut euclidean!(), nodes)
+            plan(run, &problem, &mut p, nodes, tree_index, prepared)
         }
-        (DemoPlanner::Sst, DemoSelector::Euclidean) => {
+        // The witnesses take `parts`: SST's learned selector prepares the
+        // states it bounds as it goes (the same bits, more work).
+        DemoPlanner::Sst => {
+            let (w, wi) = parts.sst().ok_or(DemoError::Unsupported)?;
             let params = SstParams::for_problem(&problem);
-            let mut p = Sst::indexed(params, witnesses, witness_index.storage(), metric)
-                .map_err(DemoError::Index)?;
-            run_with(*run, &problem, &mut p, &mut euclidean!(), nodes)
+            let mut p = Sst::indexed(params, w, wi, metric).map_err(DemoError::Index)?;
+            plan(run, &problem, &mut p, nodes, tree_index, None)
         }
-        (DemoPlanner::SstStar, DemoSelector::Euclidean) => {
+        DemoPlanner::SstStar => {
+            let (w, wi) = parts.sst().ok_or(DemoError::Unsupported)?;
             let params = SstStarParams::for_problem(&problem);
-            let mut p = SstStar::indexed(params, witnesses, witness_index.storage(), metric)
-                .map_err(DemoError::Index)?;
-            run_with(*run, &problem, &mut p, &mut euclidean!(), nodes)
+            let mut p = SstStar::indexed(params, w, wi, metric).map_err(DemoError::Index)?;
+            plan(run, &problem, &mut p, nodes, tree_index, None)
         }
-        (DemoPlanner::AoEst, DemoSelector::Euclidean) => {
+        DemoPlanner::AoEst if !learned => {
+            let (counts, cache) = parts.est().ok_or(DemoError::Unsupported)?;
             let mut p = AoEst::new(AoEstParams::default(), counts, cache);
-            run_with(*run, &problem, &mut p, &mut NoSelector, nodes)
+            Ok(run_with(*run, &problem, &mut p, &mut NoSelector, nodes))
         }
-        _ => return Err(DemoError::Unsupported),
-    };
-    Ok(result)
+        DemoPlanner::AoEst => Err(DemoError::Unsupported),
+    }
+}
+
+/// Plans with `planner` and the run's selector, which searches the tree's
+/// kd-tree (the Euclidean answers are those of a full scan, at a fraction
+/// of its cost on a small core); the learned one keeps the nodes'
+/// prepared quantities in `prepared` if given.
+fn plan<P: Planner<DubinsCar>>(
+    run: &DemoRun,
+    problem: &Problem<'_, DubinsCar>,
+    planner: &mut P,
+    nodes: &mut [DubinsNode],
+    tree_index: &mut TreeIndex,
+    prepared: Option<&mut [Prepared]>,
+) -> Result<DemoResult, DemoError> {
+    match run.selector {
+        DemoSelector::Euclidean => plan_euclidean(run, problem, planner, nodes, tree_index),
+        DemoSelector::Learned => plan_learned(run, problem, planner, nodes, tree_index, prepared),
+    }
+}
+
+// One function per planner and selector, never inlined into another: a
+// run's stack then holds its own frames only, not every run's at once.
+
+/// [`plan`] with the Euclidean selector.
+#[inline(never)]
+fn plan_euclidean<P: Planner<DubinsCar>>(
+    run: &DemoRun,
+    problem: &Problem<'_, DubinsCar>,
+    planner: &mut P,
+    nodes: &mut [DubinsNode],
+    tree_index: &mut TreeIndex,
+) -> Result<DemoResult, DemoError> {
+    let mut sel = IndexedSelector::new(problem.system(), EuclideanScorer, tree_index.storage())
+        .map_err(DemoError::Index)?;
+    Ok(run_with(*run, problem, planner, &mut sel, nodes))
+}
+
+/// [`plan`] with the learned selector.
+#[inline(never)]
+fn plan_learned<P: Planner<DubinsCar>>(
+    run: &DemoRun,
+    problem: &Problem<'_, DubinsCar>,
+    planner: &mut P,
+    nodes: &mut [DubinsNode],
+    tree_index: &mut TreeIndex,
+    prepared: Option<&mut [Prepared]>,
+) -> Result<DemoResult, DemoError> {
+    let car = problem.system();
+    let scorer = learned_scorer()?;
+    let mut sel = match prepared {
+        Some(p) => IndexedSelector::with_prepared(car, scorer, tree_index.storage(), p),
+        None => IndexedSelector::new(car, scorer, tree_index.storage()),
+    }
+    .map_err(DemoError::Index)?;
+    Ok(run_with(*run, problem, planner, &mut sel, nodes))
+}
+
+/// The embedded network as the learned scorer.
+fn learned_scorer() -> Result<LearnedScorer<'static>, DemoError> {
+    let mlp = crate::nn::embedded::dubins().map_err(DemoError::Weights)?;
+    LearnedScorer::new::<DubinsCar>(mlp).map_err(DemoError::Weights)
 }
 
 /// RRT with the Euclidean selector on the forest scene, with a given seed
@@ -554,15 +688,63 @@ impl fmt::Display for GoldenLine {
     }
 }
 
-/// Verifies the embedded Dubins network against its golden vectors
-/// ([`golden::verify`]): every recorded accumulator and cost must come out
-/// bit for bit.
+/// Verifies the embedded Dubins network against its golden vectors: every
+/// recorded accumulator and cost must come out bit for bit, from the
+/// portable reference ([`golden::verify`]), from the batched kernel of
+/// this target ([`Mlp::accumulators`], the path a selection takes) and
+/// from a single [`Mlp::predict`].
+#[inline(never)]
 pub fn golden_check() -> GoldenLine {
     let result = match crate::nn::embedded::dubins() {
-        Ok(mlp) => golden::verify(&mlp, crate::nn::embedded::DUBINS_GOLDEN),
+        Ok(mlp) => golden::verify(&mlp, crate::nn::embedded::DUBINS_GOLDEN)
+            .and_then(|n| verify_kernels(&mlp, crate::nn::embedded::DUBINS_GOLDEN).map(|_| n)),
         Err(_) => Err(GoldenMismatch::BadFile("weights/dubins.l4w does not parse")),
     };
     GoldenLine(result)
+}
+
+/// The golden cases through [`Mlp::accumulators`] (in groups of 7, so
+/// that both the four-sample kernel and the remainder's single samples
+/// run) and [`Mlp::predict`].
+fn verify_kernels(mlp: &Mlp<'_>, golden_file: &[u8]) -> Result<(), GoldenMismatch> {
+    const GROUP: usize = 7;
+    let r = golden::parse(golden_file)?;
+    let mut feats = [[0.0f32; MAX_FEATURES]; GROUP];
+    let mut want = [golden::GoldenCase {
+        features: [0.0; MAX_FEATURES],
+        accumulator: 0,
+        cost_bits: 0,
+    }; GROUP];
+    let mut got = [0i32; GROUP];
+    let mut cases = golden::cases(&r).enumerate().peekable();
+    while cases.peek().is_some() {
+        let mut n = 0;
+        let first = cases.peek().map_or(0, |(i, _)| *i);
+        for ((_, c), (f, w)) in (&mut cases).zip(feats.iter_mut().zip(want.iter_mut())) {
+            *f = c.features;
+            *w = c;
+            n += 1;
+        }
+        mlp.accumulators(&feats[..n], &mut got[..n]);
+        for (k, ((g, w), f)) in got.iter().zip(&want).zip(&feats).take(n).enumerate() {
+            if *g != w.accumulator {
+                return Err(GoldenMismatch::Accumulator {
+                    case: first + k,
+                    expected: w.accumulator,
+                    found: *g,
+                });
+            }
+            let bits = mlp.predict(f).to_bits();
+            if bits != w.cost_bits {
+                return Err(GoldenMismatch::Cost {
+                    case: first + k,
+                    expected: w.cost_bits,
+                    found: bits,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The selectors [`selection_probes`] times.
@@ -573,16 +755,21 @@ pub enum ProbeSelector {
     EuclideanScan,
     /// The Euclidean baseline through the tree's kd-tree.
     EuclideanIndexed,
-    /// The embedded network by bounded search over the kd-tree.
+    /// The embedded network by bounded search over the kd-tree, with every
+    /// node's prepared quantities kept (as the learned demo runs do).
     LearnedIndexed,
+    /// The same search without the cache: it prepares every state it
+    /// bounds (two `libm` calls) as it goes.
+    LearnedUncached,
 }
 
 impl ProbeSelector {
     /// Every probe, in the order the firmware prints them.
-    pub const ALL: [ProbeSelector; 3] = [
+    pub const ALL: [ProbeSelector; 4] = [
         ProbeSelector::EuclideanScan,
         ProbeSelector::EuclideanIndexed,
         ProbeSelector::LearnedIndexed,
+        ProbeSelector::LearnedUncached,
     ];
 
     /// Short name.
@@ -591,6 +778,7 @@ impl ProbeSelector {
             ProbeSelector::EuclideanScan => "euclidean full scan",
             ProbeSelector::EuclideanIndexed => "euclidean indexed",
             ProbeSelector::LearnedIndexed => "learned bounded search",
+            ProbeSelector::LearnedUncached => "learned bounded search, no prepared cache",
         }
     }
 }
@@ -613,20 +801,21 @@ pub struct SelectionProbe {
 /// `queries` nearest-node queries toward the same uniform samples,
 /// reading `clock` just before and after each. The firmware's clock
 /// counts instructions; all but the ticks is deterministic.
+#[inline(never)]
 pub fn selection_probes<C: FnMut() -> u64>(
     storage: &mut DemoStorage,
     queries: u32,
     mut clock: C,
-) -> Result<[SelectionProbe; 3], DemoError> {
+) -> Result<[SelectionProbe; 4], DemoError> {
     let problem = DemoScene::Forest.problem()?;
     let car = problem.system();
     let DemoStorage {
-        nodes, tree_index, ..
+        nodes,
+        tree_index,
+        parts,
     } = storage;
     let mut tree = Tree::new(&mut nodes[..]);
     let mut limit = IterationLimit(DEMO_MAX_ITERATIONS);
-    let mlp = crate::nn::embedded::dubins().map_err(DemoError::Weights)?;
-    let learned = LearnedScorer::new::<DubinsCar>(mlp).map_err(DemoError::Weights)?;
     let mut euclidean = IndexedSelector::new(car, EuclideanScorer, tree_index.storage())
         .map_err(DemoError::Index)?;
     Rrt::default().solve(
@@ -663,40 +852,90 @@ pub fn selection_probes<C: FnMut() -> u64>(
         let _ = euclidean.select(car, &tree, &crate::select::Query::nearest(t));
     });
     let indexed = probe(euclidean.scored - before, t);
-    let mut sel =
-        IndexedSelector::new(car, learned, tree_index.storage()).map_err(DemoError::Index)?;
-    for (id, _) in tree.iter() {
-        sel.inserted(car, &tree, id)
-            .map_err(|_| DemoError::Index(crate::index::IndexError::Full))?;
+    let mut learned = [probe(0, 0); 2];
+    for (cached, out) in [true, false].into_iter().zip(learned.iter_mut()) {
+        let storage = tree_index.storage();
+        let mut sel = match (cached, parts.prepared()) {
+            (true, Some(prepared)) => {
+                IndexedSelector::with_prepared(car, learned_scorer()?, storage, prepared)
+            }
+            _ => IndexedSelector::new(car, learned_scorer()?, storage),
+        }
+        .map_err(DemoError::Index)?;
+        for (id, _) in tree.iter() {
+            sel.inserted(car, &tree, id)
+                .map_err(|_| DemoError::Index(crate::index::IndexError::Full))?;
+        }
+        let t = time(&mut |t| {
+            let _ = sel.select(car, &tree, &crate::select::Query::nearest(t));
+        });
+        *out = probe(sel.scored, t);
     }
-    let t = time(&mut |t| {
-        let _ = sel.select(car, &tree, &crate::select::Query::nearest(t));
-    });
-    let learned = probe(sel.scored, t);
-    Ok([scan, indexed, learned])
+    Ok([scan, indexed, learned[0], learned[1]])
 }
 
-/// Clock ticks of `evaluations` single evaluations of the embedded network
-/// ([`Mlp::predict`](crate::nn::mlp::Mlp::predict) on one feature vector,
-/// featurised once beforehand), read from `clock` before and after.
-pub fn network_probe<C: FnMut() -> u64>(evaluations: u32, mut clock: C) -> Result<u64, DemoError> {
+/// What [`network_probe`] measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NetworkProbe {
+    /// Evaluations timed in each way.
+    pub evaluations: u32,
+    /// The network's multiply-adds per evaluation ([`Mlp::multiply_adds`]).
+    pub multiply_adds: usize,
+    /// Clock ticks of `evaluations` single evaluations ([`Mlp::predict`]).
+    pub single: u64,
+    /// Clock ticks of as many evaluations in batches of
+    /// [`NETWORK_PROBE_BATCH`] ([`Mlp::predict_batch`], as a selection
+    /// scores candidates).
+    pub batched: u64,
+}
+
+/// Feature vectors per batch of [`network_probe`].
+pub const NETWORK_PROBE_BATCH: usize = 8;
+
+/// Times the embedded network on feature vectors of random pose pairs
+/// (featurised beforehand), `evaluations` times one by one and as many
+/// times in batches of [`NETWORK_PROBE_BATCH`] (`evaluations` is rounded
+/// down to a multiple of it), reading `clock` before and after each.
+#[inline(never)]
+pub fn network_probe<C: FnMut() -> u64>(
+    evaluations: u32,
+    mut clock: C,
+) -> Result<NetworkProbe, DemoError> {
     use crate::nn::features::Featurize;
     let mlp = crate::nn::embedded::dubins().map_err(DemoError::Weights)?;
     let car = DubinsCar::default();
-    let mut f = [0.0f32; crate::nn::features::MAX_FEATURES];
-    car.features(mlp.features(), &[2.0, 3.0, 0.5], &[6.0, 1.0, -2.0], &mut f);
+    let problem = DemoScene::Forest.problem()?;
+    let mut rng = Rng::seed(3);
+    let mut feats = [[0.0f32; MAX_FEATURES]; NETWORK_PROBE_BATCH];
+    for f in &mut feats {
+        let a = problem.sample_target(0.0, &mut rng);
+        let b = problem.sample_target(0.0, &mut rng);
+        car.features(mlp.features(), &a, &b, f);
+    }
+    let rounds = evaluations / NETWORK_PROBE_BATCH as u32;
+    let evaluations = rounds * NETWORK_PROBE_BATCH as u32;
     let mut sum = 0.0f32;
     let t0 = clock();
     for i in 0..evaluations {
-        // The input changes a little each time so the call cannot be hoisted.
-        f[0] = core::hint::black_box(f[0] + (i & 1) as f32 * 1e-3);
-        sum += mlp.predict(&f);
+        let f = core::hint::black_box(&feats[i as usize % NETWORK_PROBE_BATCH]);
+        sum += mlp.predict(f);
     }
-    let t1 = clock();
+    let single = clock().saturating_sub(t0);
+    let mut out = [0.0f32; NETWORK_PROBE_BATCH];
+    let t0 = clock();
+    for _ in 0..rounds {
+        mlp.predict_batch(core::hint::black_box(&feats), &mut out);
+        sum += core::hint::black_box(out[0]);
+    }
+    let batched = clock().saturating_sub(t0);
     core::hint::black_box(sum);
-    Ok(t1.saturating_sub(t0))
+    Ok(NetworkProbe {
+        evaluations,
+        multiply_adds: mlp.multiply_adds(),
+        single,
+        batched,
+    })
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -713,19 +952,22 @@ mod tests {
             let r = run_demo(run, &mut storage).unwrap();
             std::eprintln!("{r}");
             assert!(r.nodes <= DEMO_CAPACITY, "{r}");
-            if run.planner == DemoPlanner::Rrt && run.selector == DemoSelector::Euclidean {
+            if run.planner == DemoPlanner::Rrt {
                 assert!(r.report.iterations < run.max_iterations, "{r}");
                 if !r.report.solved() {
                     assert_eq!(r.report.status, crate::plan::Status::TreeFull, "{r}");
                     assert_eq!(r.nodes, DEMO_CAPACITY, "{r}");
                 }
             }
+            if run.selector == DemoSelector::Learned {
+                assert!(r.report.solved(), "every learned demo run solves: {r}");
+            }
             if r.report.solved() {
                 solved += 1;
             }
         }
         assert!(
-            solved >= 6,
+            solved >= 9,
             "the forest should be solvable in the firmware's storage"
         );
     }
@@ -734,7 +976,7 @@ mod tests {
     fn same_run_same_line() {
         let mut a = Box::new(DemoStorage::new());
         let mut b = Box::new(DemoStorage::new());
-        for run in [DEMO_RUNS[0], DEMO_RUNS[5], DEMO_RUNS[8]] {
+        for run in [DEMO_RUNS[0], DEMO_RUNS[5], DEMO_RUNS[8], DEMO_RUNS[10]] {
             let ra = run_demo(&run, &mut a).unwrap();
             let rb = run_demo(&run, &mut b).unwrap();
             assert_eq!(format!("{ra}"), format!("{rb}"));
@@ -752,21 +994,28 @@ mod tests {
             t += 1;
             t
         };
-        let [scan, indexed, learned] = selection_probes(&mut storage, 10, clock).unwrap();
+        let [scan, indexed, learned, uncached] =
+            selection_probes(&mut storage, 10, clock).unwrap();
         assert_eq!(scan.queries, 10);
         assert_eq!(scan.nodes, DEMO_CAPACITY, "seed 7 fills the tree");
         assert_eq!(scan.scored, 10 * scan.nodes as u64, "a full scan");
-        assert_eq!(scan.ticks + indexed.ticks + learned.ticks, 30);
+        assert_eq!(
+            scan.ticks + indexed.ticks + learned.ticks + uncached.ticks,
+            40
+        );
         assert_eq!(indexed.nodes, scan.nodes);
         assert!(indexed.scored < scan.scored / 4, "{indexed:?}");
         assert!(learned.scored < scan.scored / 2, "{learned:?}");
+        assert_eq!(learned.scored, uncached.scored, "the cache changes no answer");
         let mut n = 0u64;
-        let ticks = network_probe(5, || {
+        let net = network_probe(20, || {
             n += 7;
             n
         })
         .unwrap();
-        assert_eq!(ticks, 7);
+        assert_eq!(net.evaluations, 16, "rounded down to whole batches");
+        assert_eq!((net.single, net.batched), (7, 7));
+        assert_eq!(net.multiply_adds, 5 * 32 + 4 * 32 * 32 + 32);
     }
 
     #[test]

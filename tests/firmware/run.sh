@@ -130,7 +130,7 @@ for entry in "${boards[@]}"; do
     "$board" "$target" "$flash" "$ram" "${stack:-?}" "${ram_size:-?}" "$run_s")")
   while read -r line; do
     summary+=("    $line")
-  done < <(sed -n -e 's/^# \(.* seed=[0-9]*\) instructions=\([0-9]*\)$/\1: \2 instructions/p' \
+  done < <(sed -n -e 's/^# \(.* seed=[0-9]*\) instructions=\([0-9]*\) stack=\([0-9]*\)$/\1: \2 instructions, stack \3 B/p' \
                  -e 's/^# \(golden check\) instructions=\([0-9]*\)$/\1: \2 instructions/p' \
                  -e 's/^# \(one .*\)$/\1/p' "$out/$board.txt")
 done

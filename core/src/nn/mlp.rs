@@ -181,6 +181,14 @@ impl<'a> Mlp<'a> {
         &self.weights.record().layers
     }
 
+    /// Multiply-adds of one evaluation: `Σ inputs · outputs` over the layers.
+    pub fn multiply_adds(&self) -> usize {
+        self.layers()
+            .iter()
+            .map(|l| usize::from(l.inputs) * usize::from(l.outputs))
+            .sum()
+    }
+
     /// The last layer's `i32` accumulator for one feature vector: the exact
     /// integer result that golden vectors pin.
     pub fn accumulator(&self, x: &FeatureVec) -> i32 {

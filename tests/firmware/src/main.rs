@@ -43,7 +43,7 @@ use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln, nr};
 use l4kde_core::demo::{
     golden_check, network_probe, run_demo, selection_probes, DemoStorage, ProbeSelector,
-    DEMO_CAPACITY, DEMO_RUNS,
+    DEMO_CAPACITY, DEMO_RUNS, NETWORK_PROBE_BATCH,
 };
 
 /// The board this image was linked for (set by `build.rs`).
@@ -151,10 +151,11 @@ fn main() -> ! {
     // The storage lives in `.bss`, not on the stack (nor, as an initial
     // image, in flash). `#[entry]` turns this `static mut` into a
     // `&'static mut` that only `main` can reach.
-    // SAFETY: every field of the storage is built from `f32`, `u32` and
-    // `u8` values, for which the all-zero bit pattern is valid; the tree,
-    // the indexes and the planners initialise what they use and ignore old
-    // contents.
+    // SAFETY: the tree and its index are built from `f32`, `u32` and `u8`
+    // values, for which the all-zero bit pattern is valid, and the
+    // `repr(u32)` enum `DemoParts` reads a zero tag as its payload-free
+    // first variant, `Empty`; the tree, the indexes and the planners
+    // initialise what they use and ignore old contents.
     static mut STORAGE: DemoStorage = unsafe { core::mem::zeroed() };
 
     protect_stack();
@@ -205,20 +206,26 @@ fn main() -> ! {
         fail();
     }
 
+    // The stack's high-water mark over everything before the latest paint.
+    let mut peak = stack_peak();
     for run in &DEMO_RUNS {
+        paint_free_stack();
         let t0 = ticks();
         let result = run_demo(run, STORAGE);
         let elapsed = ticks().saturating_sub(t0);
+        let stack = stack_peak();
+        peak = peak.max(stack);
         match result {
             Ok(result) => {
                 hprintln!("{}", result);
                 hprintln!(
-                    "# {} {} {} seed={} instructions={}",
+                    "# {} {} {} seed={} instructions={} stack={}",
                     run.scene.name(),
                     run.planner.name(),
                     run.selector.name(),
                     run.seed,
                     to_insns(elapsed),
+                    stack,
                 );
             }
             Err(e) => {
@@ -228,13 +235,22 @@ fn main() -> ! {
         }
     }
 
+    peak = peak.max(stack_peak());
+    paint_free_stack();
     const EVALS: u32 = 200;
     match network_probe(EVALS, ticks) {
-        Ok(t) => hprintln!(
-            "# one network evaluation: {} instructions (mean of {})",
-            to_insns(t) / u64::from(EVALS),
-            EVALS
-        ),
+        Ok(p) => {
+            let per = |t: u64| to_insns(t) / u64::from(p.evaluations.max(1));
+            let (single, batched) = (per(p.single), per(p.batched));
+            hprintln!(
+                "# one network evaluation: {} instructions single, {} batched by {}, {} multiply-adds (mean of {})",
+                single,
+                batched,
+                NETWORK_PROBE_BATCH,
+                p.multiply_adds,
+                p.evaluations
+            );
+        }
         Err(e) => {
             hprintln!("error: {}", e);
             fail();
@@ -259,8 +275,9 @@ fn main() -> ! {
             fail();
         }
     }
+    peak = peak.max(stack_peak());
 
-    if !report_memory() {
+    if !report_memory(peak) {
         fail();
     }
     debug::exit(debug::EXIT_SUCCESS);
@@ -310,44 +327,85 @@ fn calibrate() -> (u64, u64) {
     (2 * u64::from(CALIBRATION_LOOPS), t1.saturating_sub(t0))
 }
 
-/// Prints flash and RAM use, and the stack's high-water mark, found from
-/// the paint (`0xCCCC_CCCC`) cortex-m-rt laid over the stack region
-/// `[_stack_end, _stack_start)` at reset. With flip-link that region is at
-/// the bottom of RAM and the statics above it. `false` when the stack used
-/// all of its region.
-fn report_memory() -> bool {
+/// The stack's region `[_stack_end, _stack_start)`: its lowest address
+/// that may be read (above the MPU guard) and its top.
+fn stack_region() -> (usize, usize) {
     extern "C" {
-        static __sdata: u32;
-        static __ebss: u32;
         static _stack_end: u32;
         static _stack_start: u32;
-        static _ram_end: u32;
     }
     // Only the addresses of the linker's symbols are taken, never their values.
-    let (statics_start, statics_end, stack_end, stack_top, ram_end) = (
-        core::ptr::addr_of!(__sdata) as usize,
-        core::ptr::addr_of!(__ebss) as usize,
+    let (end, top) = (
         core::ptr::addr_of!(_stack_end) as usize,
         core::ptr::addr_of!(_stack_start) as usize,
-        core::ptr::addr_of!(_ram_end) as usize,
     );
-    let ram_start = statics_start.min(stack_end);
-    let mut lowest_used = stack_top;
-    // The guard at the bottom is not readable (see `protect_stack`).
-    let free_start = stack_end + GUARD_BYTES;
+    (end + GUARD_BYTES, top)
+}
+
+/// Bytes below the stack pointer that [`paint_free_stack`] leaves alone:
+/// room for its own frame.
+const PAINT_MARGIN: usize = 128;
+
+/// Lays cortex-m-rt's paint again over the free stack below the current
+/// stack pointer, so that [`stack_peak`] measures what runs after it.
+/// Exceptions run on their own stack, so nothing else writes there.
+#[inline(never)]
+fn paint_free_stack() {
+    let sp: usize;
+    // SAFETY: reads the stack pointer into a register; no memory access.
+    unsafe { asm!("mov {}, sp", out(reg) sp, options(nomem, nostack, preserves_flags)) };
+    let (free_start, _) = stack_region();
     let mut addr = free_start;
-    while addr < stack_top {
-        // SAFETY: `[_stack_end, _stack_start)` is RAM that no Rust object
-        // owns except the live stack above the paint; reading a word of it
-        // (above the guard) is harmless.
+    while addr + PAINT_MARGIN < sp {
+        // SAFETY: `[free_start, sp − PAINT_MARGIN)` lies below every live
+        // frame of the thread (the stack grows down and this function's
+        // frame is within the margin), and no exception uses this stack:
+        // the words are free RAM of the stack region.
+        unsafe { core::ptr::write_volatile(addr as *mut u32, cortex_m_rt::STACK_PAINT_VALUE) };
+        addr += 4;
+    }
+}
+
+/// The stack's high-water mark in bytes (from its top) since the last
+/// paint: the lowest word that no longer holds the paint.
+fn stack_peak() -> usize {
+    let (free_start, top) = stack_region();
+    let mut addr = free_start;
+    while addr < top {
+        // SAFETY: a word of the stack region above the MPU guard; reading
+        // RAM has no side effect.
         let word = unsafe { core::ptr::read_volatile(addr as *const u32) };
         if word != cortex_m_rt::STACK_PAINT_VALUE {
-            lowest_used = addr;
             break;
         }
         addr += 4;
     }
-    let stack_peak = stack_top - lowest_used;
+    top - addr
+}
+
+/// Prints static RAM use and the stack's high-water mark: the larger of
+/// `earlier` (the peaks measured before the latest [`paint_free_stack`])
+/// and what the paint shows now. cortex-m-rt laid the paint
+/// (`0xCCCC_CCCC`) over the stack region `[_stack_end, _stack_start)` at
+/// reset; with flip-link that region is at the bottom of RAM and the
+/// statics above it. `false` when the stack used all of its region.
+fn report_memory(earlier: usize) -> bool {
+    extern "C" {
+        static __sdata: u32;
+        static __ebss: u32;
+        static _stack_end: u32;
+        static _ram_end: u32;
+    }
+    // Only the addresses of the linker's symbols are taken, never their values.
+    let (statics_start, statics_end, stack_end, ram_end) = (
+        core::ptr::addr_of!(__sdata) as usize,
+        core::ptr::addr_of!(__ebss) as usize,
+        core::ptr::addr_of!(_stack_end) as usize,
+        core::ptr::addr_of!(_ram_end) as usize,
+    );
+    let ram_start = statics_start.min(stack_end);
+    let (free_start, top) = stack_region();
+    let stack_peak = stack_peak().max(earlier);
     let statics = statics_end - statics_start;
     hprintln!(
         "# ram: statics={} stack_peak={} total={} of {}",
@@ -356,7 +414,7 @@ fn report_memory() -> bool {
         statics + stack_peak,
         ram_end - ram_start
     );
-    if lowest_used == free_start {
+    if stack_peak >= top - free_start {
         hprintln!("error: the stack used all of its region");
         return false;
     }
