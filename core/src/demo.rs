@@ -54,8 +54,8 @@
 
 use crate::digest::tree_digest;
 use crate::index::{IndexArrays, IndexStorage, Metric};
-use crate::nn::format::WeightsError;
 use crate::nn::features::MAX_FEATURES;
+use crate::nn::format::WeightsError;
 use crate::nn::golden::{self, GoldenMismatch};
 use crate::nn::mlp::Mlp;
 use crate::plan::anytime_rrt::{AnytimeRrt, AnytimeRrtParams};
@@ -141,9 +141,15 @@ pub enum DemoParts {
     Prepared([Prepared; DEMO_CAPACITY]),
 }
 
+/// SST's witness slots and their kd-tree storage.
+type SstParts<'a> = (&'a mut [Witness<[f32; 3]>], IndexStorage<'a, [f32; 3]>);
+
 impl DemoParts {
-    /// The witness storage, set up (emptied) unless it already is.
-    fn sst(&mut self) -> Option<(&mut [Witness<[f32; 3]>], IndexStorage<'_, [f32; 3]>)> {
+    /// The witness storage, set up (emptied) unless it already is. (In a
+    /// frame of its own: the new value is built on the stack first, and
+    /// that frame is gone before planning starts.)
+    #[inline(never)]
+    fn sst(&mut self) -> Option<SstParts<'_>> {
         if !matches!(self, DemoParts::Sst { .. }) {
             *self = DemoParts::Sst {
                 witnesses: [Witness::EMPTY; DEMO_WITNESSES],
@@ -157,6 +163,7 @@ impl DemoParts {
     }
 
     /// AO-EST's tables, set up unless they already are.
+    #[inline(never)]
     fn est(&mut self) -> Option<(&mut [u32], &mut [DubinsCandidate])> {
         if !matches!(self, DemoParts::Est { .. }) {
             *self = DemoParts::Est {
@@ -173,9 +180,13 @@ impl DemoParts {
     /// The prepared-quantities cache, set up unless it already is (its
     /// contents need no reset: a selector writes a node's entry when it
     /// indexes the node).
+    #[inline(never)]
     fn prepared(&mut self) -> Option<&mut [Prepared]> {
+        // Assigned from a constant, which is all zeros but the tag: a
+        // `memset` of `self`, not 12.8 KB built on the stack and copied.
+        const ZEROED: DemoParts = DemoParts::Prepared([[0.0; 4]; DEMO_CAPACITY]);
         if !matches!(self, DemoParts::Prepared(_)) {
-            *self = DemoParts::Prepared([[0.0; 4]; DEMO_CAPACITY]);
+            *self = ZEROED;
         }
         match self {
             DemoParts::Prepared(p) => Some(&mut p[..]),
@@ -540,6 +551,7 @@ where
 type TreeIndex = IndexArrays<[f32; 3], DEMO_CAPACITY, DEMO_INDEX_POOL, DEMO_HEAP>;
 
 /// Performs one demo run in `storage`.
+#[inline(never)]
 pub fn run_demo(run: &DemoRun, storage: &mut DemoStorage) -> Result<DemoResult, DemoError> {
     let problem = run.scene.problem()?;
     let metric = Metric::of(problem.system());
@@ -564,7 +576,14 @@ pub fn run_demo(run: &DemoRun, storage: &mut DemoStorage) -> Result<DemoResult, 
     match run.planner {
         DemoPlanner::Rrt => {
             let prepared = prepared!();
-            plan(run, &problem, &mut Rrt::default(), nodes, tree_index, prepared)
+            plan(
+                run,
+                &problem,
+                &mut Rrt::default(),
+                nodes,
+                tree_index,
+                prepared,
+            )
         }
         DemoPlanner::AnytimeRrt => {
             let prepared = prepared!();
@@ -646,11 +665,11 @@ fn plan_learned<P: Planner<DubinsCar>>(
 ) -> Result<DemoResult, DemoError> {
     let car = problem.system();
     let scorer = learned_scorer()?;
-    let mut sel = match prepared {
-        Some(p) => IndexedSelector::with_prepared(car, scorer, tree_index.storage(), p),
-        None => IndexedSelector::new(car, scorer, tree_index.storage()),
+    let mut sel =
+        IndexedSelector::new(car, scorer, tree_index.storage()).map_err(DemoError::Index)?;
+    if let Some(p) = prepared {
+        sel.keep_prepared(p).map_err(DemoError::Index)?;
     }
-    .map_err(DemoError::Index)?;
     Ok(run_with(*run, problem, planner, &mut sel, nodes))
 }
 
@@ -808,70 +827,127 @@ pub fn selection_probes<C: FnMut() -> u64>(
     mut clock: C,
 ) -> Result<[SelectionProbe; 4], DemoError> {
     let problem = DemoScene::Forest.problem()?;
-    let car = problem.system();
     let DemoStorage {
         nodes,
         tree_index,
         parts,
     } = storage;
     let mut tree = Tree::new(&mut nodes[..]);
-    let mut limit = IterationLimit(DEMO_MAX_ITERATIONS);
-    let mut euclidean = IndexedSelector::new(car, EuclideanScorer, tree_index.storage())
-        .map_err(DemoError::Index)?;
-    Rrt::default().solve(
+    grow_probe_tree(&problem, &mut tree, tree_index)?;
+    // Each selector is built in its own frame (below), so that the stack
+    // holds one at a time.
+    let clock: &mut dyn FnMut() -> u64 = &mut clock;
+    let scan = time_selection(
         &problem,
-        &mut tree,
+        &tree,
+        queries,
+        clock,
+        &mut EuclideanScan::default(),
+    );
+    let indexed = probe_euclidean(&problem, &tree, queries, clock, tree_index)?;
+    let cached = probe_learned(&problem, &tree, queries, clock, tree_index, Some(parts))?;
+    let uncached = probe_learned(&problem, &tree, queries, clock, tree_index, None)?;
+    Ok([scan, indexed, cached, uncached])
+}
+
+/// Grows the probes' tree: RRT, Euclidean selector, seed 7.
+#[inline(never)]
+fn grow_probe_tree(
+    problem: &Problem<'_, DubinsCar>,
+    tree: &mut Tree<'_, [f32; 3], [f32; 2]>,
+    tree_index: &mut TreeIndex,
+) -> Result<(), DemoError> {
+    let mut euclidean =
+        IndexedSelector::new(problem.system(), EuclideanScorer, tree_index.storage())
+            .map_err(DemoError::Index)?;
+    Rrt::default().solve(
+        problem,
+        tree,
         &mut euclidean,
         &mut Rng::seed(7),
-        &mut limit,
+        &mut IterationLimit(DEMO_MAX_ITERATIONS),
     );
-    let mut time = |select: &mut dyn FnMut(&[f32; 3])| {
-        let mut rng = Rng::seed(99);
-        let mut ticks = 0u64;
-        for _ in 0..queries {
-            let target = problem.sample_target(0.0, &mut rng);
-            let t0 = clock();
-            select(&target);
-            ticks += clock().saturating_sub(t0);
-        }
-        ticks
-    };
-    let probe = |scored: u64, ticks: u64| SelectionProbe {
+    Ok(())
+}
+
+/// [`time_selection`] of the Euclidean selector over the tree's kd-tree,
+/// rebuilt from every node of `tree`.
+#[inline(never)]
+fn probe_euclidean(
+    problem: &Problem<'_, DubinsCar>,
+    tree: &Tree<'_, [f32; 3], [f32; 2]>,
+    queries: u32,
+    clock: &mut dyn FnMut() -> u64,
+    tree_index: &mut TreeIndex,
+) -> Result<SelectionProbe, DemoError> {
+    let mut sel = IndexedSelector::new(problem.system(), EuclideanScorer, tree_index.storage())
+        .map_err(DemoError::Index)?;
+    fill_and_time(problem, tree, queries, clock, &mut sel)
+}
+
+/// [`time_selection`] of the learned selector over the tree's kd-tree,
+/// rebuilt from every node of `tree`, keeping the nodes' prepared
+/// quantities in `parts` if given.
+#[inline(never)]
+fn probe_learned(
+    problem: &Problem<'_, DubinsCar>,
+    tree: &Tree<'_, [f32; 3], [f32; 2]>,
+    queries: u32,
+    clock: &mut dyn FnMut() -> u64,
+    tree_index: &mut TreeIndex,
+    parts: Option<&mut DemoParts>,
+) -> Result<SelectionProbe, DemoError> {
+    let car = problem.system();
+    let storage = tree_index.storage();
+    let mut sel =
+        IndexedSelector::new(car, learned_scorer()?, storage).map_err(DemoError::Index)?;
+    if let Some(prepared) = parts.and_then(DemoParts::prepared) {
+        sel.keep_prepared(prepared).map_err(DemoError::Index)?;
+    }
+    fill_and_time(problem, tree, queries, clock, &mut sel)
+}
+
+/// Tells `sel` of every node of `tree`, then [`time_selection`].
+fn fill_and_time<Sel: NodeSelector<DubinsCar>>(
+    problem: &Problem<'_, DubinsCar>,
+    tree: &Tree<'_, [f32; 3], [f32; 2]>,
+    queries: u32,
+    clock: &mut dyn FnMut() -> u64,
+    sel: &mut Sel,
+) -> Result<SelectionProbe, DemoError> {
+    for (id, _) in tree.iter() {
+        sel.inserted(problem.system(), tree, id)
+            .map_err(|_| DemoError::Index(crate::index::IndexError::Full))?;
+    }
+    Ok(time_selection(problem, tree, queries, clock, sel))
+}
+
+/// Times `queries` nearest-node queries of `sel` toward uniform samples
+/// (the same for every selector), reading `clock` just before and after
+/// each; the candidates scored are those of these queries.
+fn time_selection<Sel: NodeSelector<DubinsCar>>(
+    problem: &Problem<'_, DubinsCar>,
+    tree: &Tree<'_, [f32; 3], [f32; 2]>,
+    queries: u32,
+    clock: &mut dyn FnMut() -> u64,
+    sel: &mut Sel,
+) -> SelectionProbe {
+    let car = problem.system();
+    let before = sel.stats().scored;
+    let mut rng = Rng::seed(99);
+    let mut ticks = 0u64;
+    for _ in 0..queries {
+        let target = problem.sample_target(0.0, &mut rng);
+        let t0 = clock();
+        let _ = sel.select(car, tree, &crate::select::Query::nearest(&target));
+        ticks += clock().saturating_sub(t0);
+    }
+    SelectionProbe {
         queries,
         nodes: tree.len(),
-        scored,
+        scored: sel.stats().scored - before,
         ticks,
-    };
-    let mut scan = EuclideanScan::default();
-    let t = time(&mut |t| {
-        let _ = scan.select(car, &tree, &crate::select::Query::nearest(t));
-    });
-    let scan = probe(scan.scored, t);
-    let before = euclidean.scored;
-    let t = time(&mut |t| {
-        let _ = euclidean.select(car, &tree, &crate::select::Query::nearest(t));
-    });
-    let indexed = probe(euclidean.scored - before, t);
-    let mut learned = [probe(0, 0); 2];
-    for (cached, out) in [true, false].into_iter().zip(learned.iter_mut()) {
-        let storage = tree_index.storage();
-        let mut sel = match (cached, parts.prepared()) {
-            (true, Some(prepared)) => {
-                IndexedSelector::with_prepared(car, learned_scorer()?, storage, prepared)
-            }
-            _ => IndexedSelector::new(car, learned_scorer()?, storage),
-        }
-        .map_err(DemoError::Index)?;
-        for (id, _) in tree.iter() {
-            sel.inserted(car, &tree, id)
-                .map_err(|_| DemoError::Index(crate::index::IndexError::Full))?;
-        }
-        let t = time(&mut |t| {
-            let _ = sel.select(car, &tree, &crate::select::Query::nearest(t));
-        });
-        *out = probe(sel.scored, t);
     }
-    Ok([scan, indexed, learned[0], learned[1]])
 }
 
 /// What [`network_probe`] measured.
@@ -994,8 +1070,7 @@ mod tests {
             t += 1;
             t
         };
-        let [scan, indexed, learned, uncached] =
-            selection_probes(&mut storage, 10, clock).unwrap();
+        let [scan, indexed, learned, uncached] = selection_probes(&mut storage, 10, clock).unwrap();
         assert_eq!(scan.queries, 10);
         assert_eq!(scan.nodes, DEMO_CAPACITY, "seed 7 fills the tree");
         assert_eq!(scan.scored, 10 * scan.nodes as u64, "a full scan");
@@ -1006,7 +1081,10 @@ mod tests {
         assert_eq!(indexed.nodes, scan.nodes);
         assert!(indexed.scored < scan.scored / 4, "{indexed:?}");
         assert!(learned.scored < scan.scored / 2, "{learned:?}");
-        assert_eq!(learned.scored, uncached.scored, "the cache changes no answer");
+        assert_eq!(
+            learned.scored, uncached.scored,
+            "the cache changes no answer"
+        );
         let mut n = 0u64;
         let net = network_probe(20, || {
             n += 7;

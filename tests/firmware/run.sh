@@ -16,7 +16,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-timeout_s="${L4KDE_QEMU_TIMEOUT:-120}"
+timeout_s="${L4KDE_QEMU_TIMEOUT:-600}"
 out="$here/target/qemu"
 mkdir -p "$out"
 

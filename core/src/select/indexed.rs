@@ -126,11 +126,19 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
     /// than the index's ids, and a selector that already indexes nodes
     /// (their entries would be missing).
     pub fn keeping_prepared(mut self, prepared: &'s mut [Prepared]) -> Result<Self, IndexError> {
+        self.keep_prepared(prepared)?;
+        Ok(self)
+    }
+
+    /// [`IndexedSelector::keeping_prepared`] in place (the selector is not
+    /// moved: on a small core, a second copy of it on the stack may not
+    /// fit).
+    pub fn keep_prepared(&mut self, prepared: &'s mut [Prepared]) -> Result<(), IndexError> {
         if prepared.len() < self.index.id_capacity() || !self.index.is_empty() {
             return Err(IndexError::BadStorage);
         }
         self.prepared = prepared;
-        Ok(self)
+        Ok(())
     }
 
     /// The index (for its metric queries, e.g. SST's neighbourhoods).

@@ -263,7 +263,7 @@ pub fn weighted_sq_distance(a: &[f32], b: &[f32], w: &[f32], angular: &[bool]) -
 /// array loop.
 pub fn rk4<const N: usize>(x: &[f32; N], dt: f32, f: impl Fn(&[f32; N]) -> [f32; N]) -> [f32; N] {
     type V<const M: usize> = nalgebra::SVector<f32, M>;
-    let eval = |v: &V<N>| V::<N>::from(f(&v.clone().into()));
+    let eval = |v: &V<N>| V::<N>::from(f(&(*v).into()));
     let x0 = V::<N>::from(*x);
     let k1 = eval(&x0);
     let k2 = eval(&(x0 + k1 * (0.5 * dt)));
