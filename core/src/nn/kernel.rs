@@ -42,7 +42,8 @@
 //! [`dot`] and [`dot4`] sum int8 weights times `i16` inputs in wrapping
 //! `i32`. Integer addition is exact and associative, so any order of
 //! summation gives the same bits: on x86-64 [`dot4`] uses SSE2 `pmaddwd`
-//! (eight weights a step), elsewhere the portable [`dot4_scalar`], and the
+//! (eight weights a step), on a Cortex-M4/M7 the DSP extension's `SMLAD`
+//! (four weights a step), elsewhere the portable [`dot4_scalar`], and the
 //! host and a Cortex-M agree.
 //!
 //! The input features are quantised once with `f32` arithmetic
@@ -156,6 +157,17 @@ impl Bounds {
 /// `|dot| < 2^22` (every dot product of validated weights).
 #[inline(always)]
 pub fn requant_act(dot: i32, ch: &Channel, bounds: Bounds) -> i16 {
+    #[cfg(target_pointer_width = "32")]
+    if ch.s >= 32 {
+        // On a 32-bit core, the cheapest exact form: `d·M0 + c` is one
+        // `SMLAL` into a register pair, and for `s ≥ 32` the shift only
+        // needs its high word, `⌊v / 2^s⌋ = ⌊⌊v / 2^32⌋ / 2^(s−32)⌋`
+        // (nested floor divisions by powers of two), one `ASR`. The high
+        // word of `|v| < 2^63` fits an `i32`, and so do the bounds.
+        let v = i64::from(dot) * i64::from(ch.m0) + ch.c;
+        let r = ((v >> 32) as i32) >> (ch.s - 32);
+        return r.max(bounds.lo as i32).min(bounds.hi as i32) as i16;
+    }
     let r = (i64::from(dot) * i64::from(ch.m0) + ch.c) >> ch.s;
     // `max` then `min` rather than `clamp`: no `lo ≤ hi` assertion (it holds
     // by construction) in the inner loop.
@@ -216,15 +228,21 @@ pub fn dot(row: &[u8], x: &[i16]) -> i32 {
 
 /// [`dot`] of one row with four input vectors at once: each weight is
 /// loaded and widened once for four samples. On x86-64 it runs eight
-/// weights per step through SSE2 `pmaddwd` ([`dot4_scalar`] elsewhere);
-/// both give the same bits for every input (see [`dot4_scalar`]).
+/// weights per step through SSE2 `pmaddwd`, on a Cortex-M4/M7 four
+/// through the DSP extension's `SMLAD` ([`Kernel::Dsp`](super::Kernel::Dsp)),
+/// elsewhere it is [`dot4_scalar`]; all give the same bits for every
+/// input (see [`dot4_scalar`]).
 #[inline(always)]
 pub fn dot4(row: &[u8], x: [&[i16]; 4]) -> [i32; 4] {
     #[cfg(target_arch = "x86_64")]
     {
         x86::dot4_sse2(row, x)
     }
-    #[cfg(not(target_arch = "x86_64"))]
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    {
+        super::simd::arm::dot4_dsp(row, x)
+    }
+    #[cfg(not(any(target_arch = "x86_64", all(target_arch = "arm", l4kde_dsp))))]
     {
         dot4_scalar(row, x)
     }

@@ -60,6 +60,10 @@ pub struct Mlp<'a> {
     /// ([`Kernel::Sse2`] or [`Kernel::Scalar`] with no layout).
     #[cfg(target_arch = "x86_64")]
     simd: Prepared,
+    /// The kernel [`Mlp::predict_batch`] runs on a Cortex-M4/M7:
+    /// [`Kernel::Dsp`] unless [`Mlp::with_kernel`] asked for the scalar one.
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    kernel: Kernel,
 }
 
 /// How many hidden channels [`Mlp`] prepares requantisation constants for
@@ -72,13 +76,26 @@ pub struct Mlp<'a> {
 /// not fit beside the tree in the LM3S6965's 64 KiB of RAM, so every
 /// evaluation prepares its channels as it goes. The results are the same
 /// bits either way.
+///
+/// On a Cortex-M4/M7 (`thumbv7em-*`, whose boards have the RAM) the budget
+/// is the paper's 160 channels (2.5 KiB): decoding the constants per
+/// evaluation costs more than the DSP kernel's multiply-adds.
 #[cfg(target_pointer_width = "64")]
 pub const PREPARED_CHANNELS: usize = 256;
 /// See the 64-bit definition.
-#[cfg(not(target_pointer_width = "64"))]
+#[cfg(all(not(target_pointer_width = "64"), l4kde_dsp))]
+pub const PREPARED_CHANNELS: usize = 160;
+/// See the 64-bit definition.
+#[cfg(all(not(target_pointer_width = "64"), not(l4kde_dsp)))]
 pub const PREPARED_CHANNELS: usize = 0;
 
 type Act = [i16; MAX_WIDTH];
+
+/// The activations of four samples, one row each, word-aligned: the
+/// Cortex-M4/M7 kernel reads them two inputs at a time, two words at once
+/// (`LDRD`, which needs the alignment).
+#[repr(C, align(8))]
+struct Acts4([Act; 4]);
 
 impl<'a> Mlp<'a> {
     /// Parses, validates and prepares a weights file for the system named `system`.
@@ -139,6 +156,8 @@ impl<'a> Mlp<'a> {
         Mlp {
             #[cfg(target_arch = "x86_64")]
             simd,
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            kernel: Kernel::Dsp,
             prepared,
             start,
             dim,
@@ -229,12 +248,12 @@ impl<'a> Mlp<'a> {
         x: [&FeatureVec; 4],
         dot4: impl Fn(&[u8], [&[i16]; 4]) -> [i32; 4],
     ) -> [i32; 4] {
-        let mut a = [[0i16; MAX_WIDTH]; 4];
-        let mut b = [[0i16; MAX_WIDTH]; 4];
-        for (xa, xi) in a.iter_mut().zip(x) {
+        let mut a = Acts4([[0i16; MAX_WIDTH]; 4]);
+        let mut b = Acts4([[0i16; MAX_WIDTH]; 4]);
+        for (xa, xi) in a.0.iter_mut().zip(x) {
             self.quantize(xi, xa);
         }
-        let (mut cur, mut next) = (&mut a, &mut b);
+        let (mut cur, mut next) = (&mut a.0, &mut b.0);
         for (k, l) in self.layers().iter().enumerate() {
             let ni = usize::from(l.inputs);
             let rows = l.weights.chunks_exact(ni.max(1));
@@ -311,7 +330,11 @@ impl<'a> Mlp<'a> {
         {
             self.simd.kernel
         }
-        #[cfg(not(target_arch = "x86_64"))]
+        #[cfg(all(target_arch = "arm", l4kde_dsp))]
+        {
+            self.kernel
+        }
+        #[cfg(not(any(target_arch = "x86_64", all(target_arch = "arm", l4kde_dsp))))]
         {
             Kernel::Scalar
         }
@@ -343,7 +366,13 @@ impl<'a> Mlp<'a> {
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            Ok(self.clone())
+            #[allow(unused_mut)]
+            let mut m = self.clone();
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            {
+                m.kernel = kernel;
+            }
+            Ok(m)
         }
     }
 
@@ -411,8 +440,39 @@ impl<'a> Mlp<'a> {
                 }
             }
         }
-        #[cfg(not(target_arch = "x86_64"))]
+        #[cfg(all(target_arch = "arm", l4kde_dsp))]
+        match self.kernel {
+            // A remainder of fewer than four samples is padded to four:
+            // one group on the DSP kernel costs less than a single
+            // evaluation on the scalar one.
+            Kernel::Dsp => self.batch4_padded(inputs, &mut emit, dot4),
+            _ => self.batch4(inputs, &mut emit, dot4_scalar),
+        }
+        #[cfg(not(any(target_arch = "x86_64", all(target_arch = "arm", l4kde_dsp))))]
         self.batch4(inputs, &mut emit, dot4_scalar);
+    }
+
+    /// Four samples at a time through `dot4`, and a remainder of one to
+    /// three samples as one more group padded with copies of its last one
+    /// (their results are dropped).
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    #[inline(always)]
+    fn batch4_padded(
+        &self,
+        inputs: &[FeatureVec],
+        emit: &mut impl FnMut(usize, i32),
+        dot4: impl Fn(&[u8], [&[i16]; 4]) -> [i32; 4] + Copy,
+    ) {
+        let mut i = 0;
+        for x in inputs.chunks(4) {
+            let Some(last) = x.last() else { break };
+            let at = |k: usize| x.get(k).unwrap_or(last);
+            let accs = self.accumulator4_by([at(0), at(1), at(2), at(3)], dot4);
+            for acc in accs.into_iter().take(x.len()) {
+                emit(i, acc);
+                i += 1;
+            }
+        }
     }
 
     /// Four samples at a time through `dot4`, the rest one by one.

@@ -76,6 +76,7 @@ fn detect() -> u32 {
 pub(crate) fn supports(kernel: Kernel) -> bool {
     let need = match kernel {
         Kernel::Scalar | Kernel::Sse2 => return true,
+        Kernel::Dsp => return false,
         Kernel::Avx2 => AVX2,
         Kernel::AvxVnni => AVX2 | AVXVNNI,
         Kernel::Avx512 => AVX512F | AVX512BW,

@@ -1,8 +1,10 @@
-//! The int8 forward pass on x86-64 SIMD units, chosen once at run time.
+//! The int8 forward pass on SIMD units: x86-64's, chosen once at run
+//! time, and the Cortex-M4/M7 DSP extension, chosen at compile time.
 //!
-//! An [`Mlp`](super::Mlp) runs one of six [`Kernel`]s, all giving the same
-//! bits: the portable scalar reference ([`Kernel::Scalar`], what a
-//! Cortex-M runs), the SSE2 `pmaddwd` kernel ([`Kernel::Sse2`], the x86-64
+//! An [`Mlp`](super::Mlp) runs one of seven [`Kernel`]s, all giving the
+//! same bits: the portable scalar reference ([`Kernel::Scalar`], what a
+//! Cortex-M3 runs), the DSP kernel of the Cortex-M4/M7 ([`Kernel::Dsp`],
+//! `arm` module), the SSE2 `pmaddwd` kernel ([`Kernel::Sse2`], the x86-64
 //! baseline), and four kernels that need CPU features and a re-laid-out
 //! copy of the weights inside the `Mlp`:
 //!
@@ -13,12 +15,20 @@
 //! | [`Kernel::Avx512`] | `vpmaddwd` (AVX-512BW) | 2 × `u16` per word | 512 bit |
 //! | [`Kernel::Avx2`] | `vpmaddwd` (AVX2) | 2 × `u16` per word | 256 bit |
 //!
-//! Building an `Mlp` detects the CPU's features once (`cpuid` and
-//! `xgetbv`, no `std`: `cpu` module) and takes the first of
+//! On x86-64, building an `Mlp` detects the CPU's features once (`cpuid`
+//! and `xgetbv`, no `std`: `cpu` module) and takes the first of
 //! [`Kernel::PREFERENCE`] that the CPU runs and the network fits;
 //! [`Mlp::with_kernel`](super::Mlp::with_kernel) asks for a given one and
-//! refuses what the CPU cannot run. On other targets only the scalar
-//! reference exists and an `Mlp` holds no prepared copy.
+//! refuses what the CPU cannot run.
+//!
+//! On `thumbv7em-*` targets (Cortex-M4, M7) an `Mlp` runs [`Kernel::Dsp`]:
+//! `SXTB16` and `SMLAD` through `core::arch::asm!` (the `core::arch::arm`
+//! DSP intrinsics are unstable). Stable Rust does not set
+//! `cfg(target_feature = "dsp")` for these targets (`rustc --print cfg`
+//! lists no Arm features), so the core's build script sets
+//! `cfg(l4kde_dsp)` from the target name, as the `cortex-m` crate does. It
+//! reads the weights in place and holds no prepared copy. On other targets
+//! only the scalar reference exists.
 //!
 //! ## Layout: lanes are output channels
 //!
@@ -90,6 +100,8 @@
 //! sizes for every kernel the CPU runs (the VNNI layouts also with
 //! `vpdpbusd` emulated, on CPUs without VNNI).
 
+#[cfg(all(target_arch = "arm", l4kde_dsp))]
+pub(crate) mod arm;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod cpu;
 #[cfg(target_arch = "x86_64")]
@@ -107,6 +119,10 @@ pub enum Kernel {
     /// The portable reference: four samples per weight row in plain Rust
     /// (`kernel::dot4_scalar`); what the Cortex-M firmware runs.
     Scalar,
+    /// The Cortex-M4/M7 DSP extension: `SXTB16` and the dual 16-bit
+    /// multiply-accumulate `SMLAD`, four samples per weight row (the
+    /// `arm` module); chosen at compile time on `thumbv7em-*` targets.
+    Dsp,
     /// SSE2 `pmaddwd`, four samples per weight row (x86-64 baseline).
     Sse2,
     /// AVX2 `vpmaddwd`, 8 output channels per vector.
@@ -121,8 +137,9 @@ pub enum Kernel {
 
 impl Kernel {
     /// Every kernel, in declaration order.
-    pub const ALL: [Kernel; 6] = [
+    pub const ALL: [Kernel; 7] = [
         Kernel::Scalar,
+        Kernel::Dsp,
         Kernel::Sse2,
         Kernel::Avx2,
         Kernel::AvxVnni,
@@ -133,13 +150,15 @@ impl Kernel {
     /// The order in which [`Mlp::new`](super::Mlp::new) tries kernels.
     /// AVX-512BW before AVX2 by measurement (the bench `nn`); the VNNI
     /// kernels first, as `vpdpbusd` does twice the multiply-adds of
-    /// `vpmaddwd` per instruction.
-    pub const PREFERENCE: [Kernel; 6] = [
+    /// `vpmaddwd` per instruction. [`Kernel::Dsp`] is the only one a
+    /// Cortex-M4/M7 runs besides the scalar reference.
+    pub const PREFERENCE: [Kernel; 7] = [
         Kernel::Avx512Vnni,
         Kernel::AvxVnni,
         Kernel::Avx512,
         Kernel::Avx2,
         Kernel::Sse2,
+        Kernel::Dsp,
         Kernel::Scalar,
     ];
 
@@ -147,6 +166,7 @@ impl Kernel {
     pub fn name(self) -> &'static str {
         match self {
             Kernel::Scalar => "scalar",
+            Kernel::Dsp => "arm-dsp",
             Kernel::Sse2 => "sse2",
             Kernel::Avx2 => "avx2",
             Kernel::AvxVnni => "avx-vnni",
@@ -161,7 +181,11 @@ impl Kernel {
         {
             cpu::supports(self)
         }
-        #[cfg(not(target_arch = "x86_64"))]
+        #[cfg(all(target_arch = "arm", l4kde_dsp))]
+        {
+            matches!(self, Kernel::Scalar | Kernel::Dsp)
+        }
+        #[cfg(not(any(target_arch = "x86_64", all(target_arch = "arm", l4kde_dsp))))]
         {
             self == Kernel::Scalar
         }

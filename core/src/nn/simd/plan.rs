@@ -61,7 +61,7 @@ impl Shape {
             Kernel::Avx2 => (8, false),
             Kernel::Avx512Vnni => (16, true),
             Kernel::AvxVnni => (8, true),
-            Kernel::Scalar | Kernel::Sse2 => return None,
+            Kernel::Scalar | Kernel::Sse2 | Kernel::Dsp => return None,
         };
         Some(Shape { lanes, quad })
     }

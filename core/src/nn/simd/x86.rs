@@ -615,7 +615,7 @@ pub(crate) fn accumulate(
         Kernel::Avx512Vnni => unsafe { run_avx512vnni(p, inp, xs, e) },
         Kernel::Avx2 => unsafe { run_avx2::<PAIR>(p, inp, xs, e) },
         Kernel::AvxVnni => unsafe { run_avxvnni(p, inp, xs, e) },
-        Kernel::Scalar | Kernel::Sse2 => return false,
+        Kernel::Scalar | Kernel::Sse2 | Kernel::Dsp => return false,
     }
     true
 }
