@@ -93,11 +93,11 @@ const STRIDE: usize = MAX_WIDTH;
 pub(crate) fn dot4_dsp(row: &[u8], x: [&[i16]; 4]) -> [i32; 4] {
     let n = x.iter().fold(row.len(), |n, v| n.min(v.len()));
     let base = x[0].as_ptr();
-    let strided = base as usize % 4 == 0
+    let strided = (base as usize).is_multiple_of(4)
         && x.iter()
             .enumerate()
             .all(|(k, v)| v.as_ptr() == base.wrapping_add(k * STRIDE));
-    if strided && n % 4 == 0 && n > 0 {
+    if strided && n.is_multiple_of(4) && n > 0 {
         // SAFETY: `row` holds `n` bytes and each `x[k]`, which starts at
         // `base + k·STRIDE`, holds `n` inputs; `base` is word-aligned and
         // so is every input word `LDRD` reads (at even multiples of 2
