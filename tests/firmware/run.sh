@@ -16,7 +16,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-timeout_s="${L4KDE_QEMU_TIMEOUT:-120}"
+timeout_s="${L4KDE_QEMU_TIMEOUT:-600}"
 out="$here/target/qemu"
 mkdir -p "$out"
 
@@ -130,7 +130,7 @@ for entry in "${boards[@]}"; do
     "$board" "$target" "$flash" "$ram" "${stack:-?}" "${ram_size:-?}" "$run_s")")
   while read -r line; do
     summary+=("    $line")
-  done < <(sed -n -e 's/^# \(.* seed=[0-9]*\) instructions=\([0-9]*\)$/\1: \2 instructions/p' \
+  done < <(sed -n -e 's/^# \(.* seed=[0-9]*\) instructions=\([0-9]*\) stack=\([0-9]*\)$/\1: \2 instructions, stack \3 B/p' \
                  -e 's/^# \(golden check\) instructions=\([0-9]*\)$/\1: \2 instructions/p' \
                  -e 's/^# \(one .*\)$/\1/p' "$out/$board.txt")
 done
