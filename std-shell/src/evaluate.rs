@@ -220,6 +220,11 @@ fn float_path(opts: &EvaluateOptions) -> Option<PathBuf> {
     guess.exists().then_some(guess)
 }
 
+/// Most held-out pairs `l4kde evaluate --pairs` may ask for.
+pub const MAX_PAIRS: usize = 10_000_000;
+/// Most planner trees `l4kde evaluate --trees` may ask for.
+pub const MAX_TREES: usize = 10_000;
+
 /// Measures a network (see the module docs).
 pub fn evaluate(opts: &EvaluateOptions) -> anyhow::Result<EvaluateReport> {
     if opts.system != DubinsCar::NAME {
@@ -230,6 +235,13 @@ pub fn evaluate(opts: &EvaluateOptions) -> anyhow::Result<EvaluateReport> {
     }
     if opts.pairs < 2 || opts.trees == 0 || opts.queries == 0 || opts.checkpoints.is_empty() {
         bail!("evaluate needs at least 2 pairs, 1 tree, 1 query and 1 checkpoint");
+    }
+    if opts.pairs > MAX_PAIRS || opts.trees > MAX_TREES {
+        bail!(
+            "evaluate takes at most {MAX_PAIRS} pairs and {MAX_TREES} trees (got {} and {})",
+            opts.pairs,
+            opts.trees
+        );
     }
     let (bytes, source) = weight_bytes(opts)?;
     let mlp = Mlp::parse(&bytes, DubinsCar::NAME).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
@@ -514,7 +526,7 @@ fn planner_queries(
 }
 
 /// Draws predicted vs true cost (held-out pairs and planner node–sample
-/// pairs) with the diagonal, as PNG.
+/// pairs) with the diagonal, as PNG (written whole or not at all).
 pub fn scatter_png(path: &Path, report: &EvaluateReport) -> anyhow::Result<()> {
     register_font();
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -528,7 +540,12 @@ pub fn scatter_png(path: &Path, report: &EvaluateReport) -> anyhow::Result<()> {
             .filter(|p| p.0.is_finite() && p.1.is_finite())
     };
     let hi = all().map(|p| p.0.max(p.1)).fold(1.0f32, f32::max) * 1.03;
-    let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
+    crate::atomic::write_with(path, |tmp| draw_scatter(tmp, path, report, hi))
+}
+
+/// Draws the scatter plot into `tmp` (named `path` in errors).
+fn draw_scatter(tmp: &Path, path: &Path, report: &EvaluateReport, hi: f32) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(tmp, (800, 800)).into_drawing_area();
     let e = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("plotting {}: {e:?}", path.display());
     root.fill(&WHITE).map_err(e)?;
     let title = format!(

@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use l4kde::bench::{self, outputs, BenchOptions, Matrix, Overrides};
+use l4kde::bench::{self, merge, outputs, BenchOptions, Matrix, Overrides, Shard};
 use l4kde::dataset::{self, DatasetOptions, PairSampling};
 use l4kde::evaluate::{self, EvaluateOptions};
 use l4kde::params::parse_assignment;
@@ -14,6 +14,12 @@ use l4kde::train::{self, TrainOptions};
 use l4kde_core::nn::features::FeatureKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Most parallel bench runs (`--jobs`).
+const MAX_JOBS: usize = 1024;
+
+/// Most ancestors each recorded node is paired with (`--record-ancestors`).
+const MAX_RECORD_ANCESTORS: usize = 64;
 
 /// Kinodynamic motion planning with learned tree expansion (L4KDE).
 /// `println!` that keeps going when stdout is closed early (`l4kde plan
@@ -71,9 +77,25 @@ struct BenchArgs {
     /// Continue OUT/runs.jsonl: skip the runs already in it.
     #[arg(long)]
     resume: bool,
-    /// Only remake the tables and figures from OUT/runs.jsonl.
-    #[arg(long, conflicts_with_all = ["resume", "quick"])]
+    /// Only remake the tables and figures from OUT/runs.jsonl (with
+    /// --merge: from the shards' records).
+    #[arg(long, conflicts_with = "resume")]
     report_only: bool,
+    /// Make only part K of N of the bench's runs (1-based; every run is in
+    /// one part, each part has its share of every configuration). Each
+    /// part writes OUT/runs.jsonl like a whole bench (--resume works);
+    /// merge the parts with --report-only --merge.
+    #[arg(long, value_name = "K/N", conflicts_with = "report_only")]
+    shard: Option<Shard>,
+    /// With --report-only: merge the records of these shard folders into
+    /// OUT/runs.jsonl, refusing records of another bench or a run twice,
+    /// then write the tables, figures and OMPL logs of the whole bench.
+    #[arg(long, value_name = "DIR", num_args = 1.., requires = "report_only")]
+    merge: Vec<PathBuf>,
+    /// With --merge: merge even when some runs of the bench are in no shard
+    /// folder (the report says so).
+    #[arg(long, requires = "merge")]
+    allow_partial: bool,
     /// Runs in parallel [default: one per core].
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
@@ -111,11 +133,6 @@ fn bench(args: BenchArgs) -> Result<()> {
         loss_curve: args.loss_curve,
         ..outputs::ReportOptions::default()
     };
-    if args.report_only {
-        let r = outputs::write_report(&args.out, &report)?;
-        print_report(&args.out, &r);
-        return Ok(());
-    }
     let overrides = Overrides {
         planners: args.planners,
         selectors: args.selectors,
@@ -125,26 +142,66 @@ fn bench(args: BenchArgs) -> Result<()> {
         time_limit_s: args.time_limit,
         max_iterations: args.max_iterations,
     };
-    let mut matrix = match (&args.matrix, args.quick) {
-        (Some(path), _) => Matrix::load(path)?,
-        (None, true) => Matrix::quick()?,
-        (None, false) => Matrix::command_line(&overrides)?,
+    let given = args.matrix.is_some() || args.quick || overrides != Overrides::default();
+    let load = || -> Result<Matrix> {
+        let mut matrix = match (&args.matrix, args.quick) {
+            (Some(path), _) => Matrix::load(path)?,
+            (None, true) => Matrix::quick()?,
+            (None, false) => Matrix::command_line(&overrides)?,
+        };
+        matrix.apply(&overrides)?;
+        Ok(matrix)
     };
-    matrix.apply(&overrides)?;
-    report.title = matrix.title.clone();
-    if args.jobs == Some(0) {
-        anyhow::bail!("--jobs must be at least 1");
+    if args.report_only {
+        if !args.merge.is_empty() {
+            if !given {
+                anyhow::bail!(
+                    "--merge needs the bench the shards ran (its file, or --quick, with the same options) to check their records against"
+                );
+            }
+            let matrix = load()?;
+            report.title = matrix.title.clone();
+            let m = merge::merge(
+                &matrix,
+                &merge::MergeOptions {
+                    inputs: args.merge,
+                    out: args.out.clone(),
+                    allow_partial: args.allow_partial,
+                },
+            )?;
+            out!("{}", m.text());
+            report.notes.extend(m.note());
+        } else if args.matrix.is_some() || args.quick {
+            report.title = load()?.title;
+        }
+        let r = outputs::write_report(&args.out, &report)?;
+        print_report(&args.out, &r);
+        return Ok(());
     }
+    let matrix = load()?;
+    report.title = matrix.title.clone();
+    if let Some(jobs) = args.jobs.filter(|j| !(1..=MAX_JOBS).contains(j)) {
+        anyhow::bail!("--jobs must be in 1..={MAX_JOBS} (got {jobs})");
+    }
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
     let options = BenchOptions {
         out: args.out.clone(),
         resume: args.resume,
         jobs: args.jobs,
         progress: !args.no_progress,
+        shard,
     };
     let summary = bench::run(&matrix, &options)?;
     out!("{}", summary.text());
-    let r = outputs::write_report(&args.out, &report)?;
-    print_report(&args.out, &r);
+    if shard.count() > 1 {
+        // A shard's tables would be a part's; the merge makes the whole's.
+        outln!(
+            "shard {shard} done; the tables come from merging every shard: l4kde bench BENCH --report-only --out DIR --merge SHARD_DIR..."
+        );
+    } else {
+        let r = outputs::write_report(&args.out, &report)?;
+        print_report(&args.out, &r);
+    }
     if summary.panicked > 0 {
         anyhow::bail!("{} runs panicked", summary.panicked);
     }
@@ -221,6 +278,12 @@ struct PlanArgs {
 }
 
 fn plan(args: PlanArgs) -> Result<()> {
+    if args.record_ancestors > MAX_RECORD_ANCESTORS {
+        anyhow::bail!(
+            "--record-ancestors must be at most {MAX_RECORD_ANCESTORS} (got {})",
+            args.record_ancestors
+        );
+    }
     let scene = Scene::load_with(&args.scene, &args.sets)?;
     let options = PlanOptions {
         planner: args.planner,
@@ -246,7 +309,7 @@ fn plan(args: PlanArgs) -> Result<()> {
     }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&outcome.result)?;
-        std::fs::write(path, text + "\n")
+        l4kde::atomic::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
         outln!("wrote {}", path.display());
     }
@@ -308,6 +371,11 @@ struct DatasetArgs {
     /// Fraction of pairs whose goal is uniform in the box (the rest are local).
     #[arg(long, value_name = "FRACTION", default_value_t = 0.2)]
     uniform_share: f32,
+    /// Write only part K of N (1-based) of the pairs this command writes
+    /// without it: rows ⌊(K−1)·samples/N⌋ to ⌊K·samples/N⌋, so the N files
+    /// in order hold the same rows (`dubins` only).
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
 }
 
 fn make_dataset(a: DatasetArgs) -> Result<()> {
@@ -331,7 +399,10 @@ fn make_dataset(a: DatasetArgs) -> Result<()> {
         },
         labels: a.labels,
     };
-    let s = dataset::generate(&opts, true)?;
+    let s = match a.shard {
+        Some(shard) => dataset::generate_shard(&opts, shard, true)?,
+        None => dataset::generate(&opts, true)?,
+    };
     outln!(
         "wrote {} pairs to {} in {:.1} s (cost {:.3}..{:.3} s, mean {:.3} s, {} redrawn)",
         s.samples,
@@ -429,7 +500,7 @@ fn train_network(a: TrainArgs) -> Result<()> {
     let text = serde_json::to_string_pretty(&s)?;
     outln!("{text}");
     if let Some(path) = &a.json {
-        std::fs::write(path, text + "\n")
+        l4kde::atomic::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
@@ -487,7 +558,7 @@ fn evaluate_network(a: EvaluateArgs) -> Result<()> {
     let text = serde_json::to_string_pretty(&report)?;
     outln!("{text}");
     if let Some(path) = &a.json {
-        std::fs::write(path, text + "\n")
+        l4kde::atomic::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
         outln!("wrote {}", path.display());
     }

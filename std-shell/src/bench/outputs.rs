@@ -9,9 +9,16 @@
 //! | `figures/success_<group>.svg/png` | Figures 3 and 4: success over time, per group |
 //! | `figures/payoff.svg/png`, `payoff.csv` | Figure 5: training loss, and the time L4KDE saved |
 //! | `ompl/<group>.log` | OMPL benchmark logs (for `ompl_benchmark_statistics.py`) |
+//! | `ratios.md` | each selector against the standard one, same run: time, iterations, cost per iteration |
+//! | `throughput.md` | iterations per second early and late in runs past 8 s |
+//! | `figures/cost_<group>.svg/png` | median best cost over time of the anytime planners |
 //! | `report.md` | the tables, what is N/A and why, and what was skipped |
 //!
 //! A table or figure without data is skipped with a note in `report.md`.
+//!
+//! The records are taken in [`results::sort_canonical`] order, not file
+//! order, so every file here is the same however the runs were spread
+//! over threads or shards (apart from the times the runs measured).
 
 use super::RUNS_FILE;
 use crate::charts::save_svg_png;
@@ -32,6 +39,8 @@ pub struct ReportOptions {
     pub payoff_planner: String,
     /// The system of Figure 5 (the paper: the pendulum).
     pub payoff_system: String,
+    /// Notes to add to `report.md` (e.g. that a merge is partial).
+    pub notes: Vec<String>,
 }
 
 impl Default for ReportOptions {
@@ -41,6 +50,7 @@ impl Default for ReportOptions {
             loss_curve: None,
             payoff_planner: "ao-rrt".to_string(),
             payoff_system: "pendulum".to_string(),
+            notes: Vec::new(),
         }
     }
 }
@@ -64,11 +74,72 @@ const LEGEND: &str = "Time to first solution in s, μ ± σ over the solved runs
 *standard*: Euclidean node selection; *with L4KDE*: the learned selector. \
 N/A: the configuration could not be run (see the notes).";
 
+/// The same-run comparison with the standard selector (`ratios.md`), the
+/// anytime planners' throughput (`throughput.md`) and their median cost
+/// over time (`figures/cost_<group>`), where the records have data for them
+/// (see [`crate::analysis`]).
+fn analyses(
+    out: &Path,
+    records: &[RunRecord],
+    files: &mut Vec<PathBuf>,
+    tables: &mut String,
+) -> Result<()> {
+    use crate::analysis;
+    let rows = analysis::ratio_rows(records);
+    if !rows.is_empty() {
+        let md = format!(
+            "### L4KDE against the standard selector, same run
+
+Medians over seeds (an unsolved run counts at its time limit). Time and iteration ratios: standard over the selector's (> 1: the selector is faster); cost per iteration: the selector's wall time per iteration over the standard one's.
+
+{}",
+            analysis::ratio_table(&rows)
+        );
+        write(out, "ratios.md", &md, files)?;
+        tables.push_str(&md);
+        tables.push('\n');
+    }
+    let rows = analysis::throughput_rows(records);
+    if !rows.is_empty() {
+        let md = format!(
+            "### Throughput of runs that went on past 8 s
+
+Iterations per second in the first 0.5 s and from 2 s to 8 s, medians over seeds.
+
+{}",
+            analysis::throughput_table(&rows)
+        );
+        write(out, "throughput.md", &md, files)?;
+        tables.push_str(&md);
+        tables.push('\n');
+    }
+    for (g, runs) in analysis::cost_figure_groups(records) {
+        let stem = format!("cost_{}", results::slug(&g));
+        save_svg_png(
+            &out.join("figures").join(&stem),
+            (900, 600),
+            &analysis::CostFigure {
+                title: format!("Median best cost over time: {g}"),
+                runs,
+            },
+        )?;
+        for ext in ["svg", "png"] {
+            files.push(Path::new("figures").join(format!("{stem}.{ext}")));
+        }
+    }
+    Ok(())
+}
+
 /// Reads `OUT/runs.jsonl` and writes every table, figure and log.
 pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
-    let records = results::latest_by_key(results::load_records(&out.join(RUNS_FILE))?);
+    let path = out.join(RUNS_FILE);
+    let read = results::load_records(&path)?;
     let mut files = Vec::new();
     let mut notes = Vec::new();
+    notes.extend(read.torn_warning(&path.display().to_string()));
+    notes.extend(options.notes.iter().cloned());
+    let mut records = results::latest_by_key(read.records());
+    results::sort_canonical(&mut records);
     let mut tables = String::new();
 
     let (dubins, others): (Vec<RunRecord>, Vec<RunRecord>) =
@@ -105,6 +176,7 @@ pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
         }
     }
     payoff(out, &records, options, &mut files, &mut notes)?;
+    analyses(out, &records, &mut files, &mut tables)?;
     for f in results::write_ompl_logs(&records, &out.join("ompl"))? {
         files.push(f.strip_prefix(out).map_or(f.clone(), Path::to_path_buf));
     }
@@ -140,7 +212,8 @@ pub fn write_report(out: &Path, options: &ReportOptions) -> Result<Report> {
 
 fn write(out: &Path, name: &str, text: &str, files: &mut Vec<PathBuf>) -> Result<()> {
     let path = out.join(name);
-    std::fs::write(&path, text).map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    crate::atomic::write(&path, text)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
     files.push(PathBuf::from(name));
     Ok(())
 }
