@@ -634,6 +634,15 @@ pub fn pendulum_search_problem(
         torque2_max: t2,
         ..pendulum_label_params()
     };
+    pendulum_problem_with(params, rng)
+}
+
+/// An obstacle-free pendulum problem with `params`: the start uniform over
+/// the state space, the goal just below full reach.
+fn pendulum_problem_with(
+    params: PendulumParams,
+    rng: &mut Rng,
+) -> anyhow::Result<Problem<'static, DoublePendulum>> {
     let arm = DoublePendulum::new(params).map_err(|e| anyhow::anyhow!("{e}"))?;
     let h = PENDULUM_LABEL_HALF_EXTENT;
     let world = World::new([-h, -h], [h, h], &[]).map_err(|(_, e)| anyhow::anyhow!("{e}"))?;
@@ -735,22 +744,7 @@ pub const PENDULUM_LABEL_HALF_EXTENT: f32 = 2.5;
 /// reach (only the arm pointing straight up within about 10⁻³ rad meets it),
 /// so the planner grows its tree for practically the whole budget.
 pub fn pendulum_label_problem(rng: &mut Rng) -> anyhow::Result<Problem<'static, DoublePendulum>> {
-    let params = pendulum_label_params();
-    let arm = DoublePendulum::new(params).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let h = PENDULUM_LABEL_HALF_EXTENT;
-    let world = World::new([-h, -h], [h, h], &[]).map_err(|(_, e)| anyhow::anyhow!("{e}"))?;
-    let start = arm.sample_state(&world, rng);
-    let goal = PendulumGoal {
-        tip_height: params.pivot[1] + arm.reach() * (1.0 - 1e-6),
-    };
-    Problem::new(
-        arm,
-        world,
-        start,
-        goal,
-        DoublePendulum::default_propagation(),
-    )
-    .map_err(|e| anyhow::anyhow!("{e}"))
+    pendulum_problem_with(pendulum_label_params(), rng)
 }
 
 /// Pairs closer than this (in m) are left out of [`dubins_label_quality`].
