@@ -12,6 +12,7 @@ use l4kde::run::{self, PlanOptions};
 use l4kde::scene::Scene;
 use l4kde::train::{self, TrainOptions};
 use l4kde_core::nn::features::FeatureKind;
+use l4kde_core::select::indexed::Approximation;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -236,6 +237,15 @@ struct PlanArgs {
     /// A weights file for the learned selector [default: the network compiled in for the system].
     #[arg(long, value_name = "FILE")]
     weights: Option<PathBuf>,
+    /// Learned or exact selector only: `exact` search, or approximate: score the K nodes of
+    /// smallest lower bound (`bounds:K`) or the K nearest under the Euclidean metric
+    /// (`nearest:K`, K ≤ 32) and take the best of them.
+    #[arg(long, value_name = "MODE", default_value = "exact", value_parser = run::parse_approximation)]
+    approximate: Approximation,
+    /// Also ask a copy of the selector in this mode every query and report how often it
+    /// picks the run's node and how much worse its pick is (the run is unchanged).
+    #[arg(long, value_name = "MODE", value_parser = run::parse_approximation)]
+    shadow: Option<Approximation>,
     /// Seed of the random generator.
     #[arg(long, default_value_t = 7)]
     seed: u64,
@@ -298,6 +308,8 @@ fn plan(args: PlanArgs) -> Result<()> {
         weights: args.weights,
         record_transitions: args.record_transitions,
         record_ancestors: args.record_ancestors,
+        approximation: args.approximate,
+        shadow: args.shadow,
     };
     for path in [&args.json, &args.svg, &args.png].into_iter().flatten() {
         create_parent(path)?;

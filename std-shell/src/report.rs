@@ -51,7 +51,7 @@ pub struct Checkpoint {
 }
 
 /// What the node selector did over the run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SelectionReport {
     /// Selection queries answered.
     pub queries: u64,
@@ -60,6 +60,35 @@ pub struct SelectionReport {
     pub scored: u64,
     /// `scored / queries`.
     pub scored_per_query: f64,
+    /// With `--shadow-candidates`: how an approximate copy of the selector
+    /// compared on the run's queries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agreement: Option<AgreementReport>,
+}
+
+/// How an approximate copy of the selector compared with the run's own on
+/// every query of the run (`l4kde_core::select::shadow`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AgreementReport {
+    /// The copy's mode (`bounds:K`, `nearest:K`, see `run::parse_approximation`).
+    pub mode: String,
+    /// Queries compared.
+    pub queries: u64,
+    /// Queries on which it picked the exact selector's node.
+    pub same_node: u64,
+    /// `same_node / queries`.
+    pub agreement: f64,
+    /// Mean over queries of its pick's value over the exact pick's, as the
+    /// judge prices them (1 where they agree; SST's best-in-ball queries
+    /// are not priced).
+    pub mean_value_ratio: f64,
+    /// The largest such ratio.
+    pub max_value_ratio: f64,
+    /// Priced queries on which its pick is worse by more than 10⁻⁴.
+    pub worse: u64,
+    /// The judge's name (`exact` where the system has an exact cost, else
+    /// the selector's own scorer).
+    pub judge: String,
 }
 
 /// The limits the run was given.

@@ -32,7 +32,8 @@ use crate::dataset::{self, TreePairs};
 use crate::params;
 use crate::render::{Picture, Planar};
 use crate::report::{
-    digest_hex, Checkpoint, Improvement, Limits, PathEntry, PlanResult, SelectionReport,
+    digest_hex, AgreementReport, Checkpoint, Improvement, Limits, PathEntry, PlanResult,
+    SelectionReport,
 };
 use crate::scene::{Scene, SceneError, SceneProblem};
 use l4kde_core::index::{HeapItem, IndexStorage, KdNode, Link, Metric};
@@ -40,9 +41,11 @@ use l4kde_core::nn::features::Featurize;
 use l4kde_core::nn::{Mlp, WeightsError};
 use l4kde_core::plan::Status;
 use l4kde_core::prelude::*;
-use l4kde_core::select::indexed::DEFAULT_BUCKET;
+use l4kde_core::select::indexed::{Approximation, DEFAULT_BUCKET};
 use l4kde_core::select::learned::LearnedScorer;
+use l4kde_core::select::shadow::Shadow;
 use l4kde_core::select::TreeOf;
+use l4kde_core::select::BATCH;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -98,6 +101,42 @@ pub struct PlanOptions {
     /// Also pair each recorded node with up to this many nearest proper
     /// ancestors (see [`TreePairs`]); 0 records (start, node) pairs only.
     pub record_ancestors: usize,
+    /// Exact search or an approximate mode of the learned and exact
+    /// selectors ([`IndexedSelector::approximate`], [`parse_approximation`]).
+    pub approximation: Approximation,
+    /// Also ask a copy of the learned or exact selector in this mode every
+    /// query, and report how often it picks the run's node ([`Shadow`];
+    /// the run itself is the unshadowed one's).
+    pub shadow: Option<Approximation>,
+}
+
+/// An approximation mode from its command-line spelling: `exact`,
+/// `bounds:K` ([`Approximation::LowestBounds`]) or `nearest:K`
+/// ([`Approximation::NearestMetric`], `K` ≤ 32).
+///
+/// ```
+/// use l4kde::run::parse_approximation;
+/// use l4kde_core::select::indexed::Approximation;
+/// assert_eq!(parse_approximation("nearest:8"), Ok(Approximation::NearestMetric(8)));
+/// assert!(parse_approximation("nearest:0").is_err());
+/// ```
+pub fn parse_approximation(text: &str) -> Result<Approximation, String> {
+    if text == "exact" {
+        return Ok(Approximation::Exact);
+    }
+    let (mode, k) = text
+        .split_once(':')
+        .ok_or_else(|| format!("`{text}` is not `exact`, `bounds:K` or `nearest:K`"))?;
+    let k: usize = k
+        .parse()
+        .map_err(|_| format!("`{k}` in `{text}` is not a whole number of candidates"))?;
+    match (mode, k) {
+        (_, 0) => Err(format!("`{text}`: K must be at least 1")),
+        ("bounds", k) => Ok(Approximation::LowestBounds(k)),
+        ("nearest", k) if k <= BATCH => Ok(Approximation::NearestMetric(k)),
+        ("nearest", k) => Err(format!("`{text}`: nearest takes at most {BATCH} (got {k})")),
+        _ => Err(format!("`{mode}` in `{text}` is not `bounds` or `nearest`")),
+    }
 }
 
 impl Default for PlanOptions {
@@ -115,6 +154,8 @@ impl Default for PlanOptions {
             weights: None,
             record_transitions: None,
             record_ancestors: 0,
+            approximation: Approximation::Exact,
+            shadow: None,
         }
     }
 }
@@ -204,7 +245,7 @@ pub struct PlanOutcome {
 /// What `plan` needs of a system besides its dynamics and its picture.
 pub trait ShellSystem: Planar + Featurize + Sized {
     /// The exact obstacle-free cost scorer, where the system has one.
-    type Exact: TransitionScorer<Self>;
+    type Exact: TransitionScorer<Self> + Clone;
 
     /// The exact scorer, or `None` (then `--selector exact` is refused).
     fn exact() -> Option<Self::Exact>;
@@ -607,6 +648,12 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
             origin: selector_origin,
         });
     }
+    let approximate = options.approximation != Approximation::Exact || options.shadow.is_some();
+    if approximate && selector == "euclidean" {
+        return Err(RunError::Options(format!(
+            "--approximate and --shadow are for the learned and exact selectors, but the selector is `{selector}` (from {selector_origin})"
+        )));
+    }
     if options.weights.is_some() && selector != "learned" {
         return Err(RunError::Options(format!(
             "--weights is for the learned selector, but the selector is `{selector}` (from {selector_origin})"
@@ -765,9 +812,9 @@ fn with_selector<S: ShellSystem>(
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
     match ctx.selector.as_str() {
         "euclidean" => {
-            let sel = IndexedSelector::new(sys, EuclideanScorer, buffers.storage())
+            let mut sel = IndexedSelector::new(sys, EuclideanScorer, buffers.storage())
                 .map_err(index_error)?;
-            with_planner(problem, sel, ctx)
+            with_planner(problem, &mut sel, ctx)
         }
         "learned" => {
             let bytes;
@@ -802,22 +849,22 @@ fn with_selector<S: ShellSystem>(
             let scorer = LearnedScorer::new::<S>(mlp).map_err(|e| {
                 ctx.selector_error(format!("the network does not fit `{}`: {e}", S::NAME))
             })?;
-            let mut prepared = vec![[0.0; 4]; ctx.options.capacity];
-            let sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
-                .map_err(index_error)?;
-            with_planner(problem, sel, ctx)
+            match S::exact() {
+                Some(judge) => with_bounded(problem, scorer, judge, ctx),
+                None => {
+                    let judge = scorer.clone();
+                    with_bounded(problem, scorer, judge, ctx)
+                }
+            }
         }
         "exact" => {
-            let Some(scorer) = S::exact() else {
+            let (Some(scorer), Some(judge)) = (S::exact(), S::exact()) else {
                 return Err(ctx.selector_error(format!(
                     "system `{}` has no exact obstacle-free cost (only `dubins` has)",
                     S::NAME
                 )));
             };
-            let mut prepared = vec![[0.0; 4]; ctx.options.capacity];
-            let sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
-                .map_err(index_error)?;
-            with_planner(problem, sel, ctx)
+            with_bounded(problem, scorer, judge, ctx)
         }
         other => Err(RunError::UnknownSelector {
             name: other.to_string(),
@@ -826,10 +873,71 @@ fn with_selector<S: ShellSystem>(
     }
 }
 
+/// The learned or exact selector around `scorer`: exact, in approximate
+/// mode ([`PlanOptions::candidates`]), or shadowed by an approximate copy
+/// that `judge` prices ([`PlanOptions::shadow_candidates`]).
+fn with_bounded<S, Sc, J>(
+    problem: &Problem<'_, S>,
+    scorer: Sc,
+    judge: J,
+    ctx: &mut Ctx<'_>,
+) -> Result<PlanOutcome, RunError>
+where
+    S: ShellSystem,
+    Sc: TransitionScorer<S> + Clone,
+    J: TransitionScorer<S>,
+{
+    let sys = problem.system();
+    let capacity = ctx.options.capacity;
+    let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
+    let mut buffers = IndexBuffers::<S::State>::for_capacity(capacity)?;
+    let mut prepared = vec![[0.0; 4]; capacity];
+    let shadow_scorer = scorer.clone();
+    let mut sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
+        .map_err(index_error)?;
+    sel.approximate(ctx.options.approximation);
+    let Some(mode) = ctx.options.shadow else {
+        return with_planner(problem, &mut sel, ctx);
+    };
+    let mut shadow_buffers = IndexBuffers::<S::State>::for_capacity(capacity)?;
+    let mut shadow_prepared = vec![[0.0; 4]; capacity];
+    let mut shadow = IndexedSelector::with_prepared(
+        sys,
+        shadow_scorer,
+        shadow_buffers.storage(),
+        &mut shadow_prepared,
+    )
+    .map_err(index_error)?;
+    shadow.approximate(mode);
+    let mut shadowed = Shadow::new(sel, shadow, judge);
+    let mut outcome = with_planner(problem, &mut shadowed, ctx)?;
+    let st = shadowed.stats;
+    outcome.result.selection.agreement = Some(AgreementReport {
+        mode: approximation_name(mode),
+        queries: st.queries,
+        same_node: st.same_node,
+        agreement: st.agreement(),
+        mean_value_ratio: st.mean_ratio(),
+        max_value_ratio: f64::from(st.ratio_max),
+        worse: st.worse,
+        judge: shadowed.judge.name().to_string(),
+    });
+    Ok(outcome)
+}
+
+/// The command-line spelling of an approximation mode.
+pub fn approximation_name(mode: Approximation) -> String {
+    match mode {
+        Approximation::Exact => "exact".into(),
+        Approximation::LowestBounds(k) => format!("bounds:{k}"),
+        Approximation::NearestMetric(k) => format!("nearest:{k}"),
+    }
+}
+
 /// Picks the planner by name.
 fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
     problem: &Problem<'_, S>,
-    selector: Sel,
+    selector: &mut Sel,
     ctx: &mut Ctx<'_>,
 ) -> Result<PlanOutcome, RunError> {
     let capacity = ctx.options.capacity;
@@ -863,7 +971,7 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
             execute(problem, sst, selector, ctx)
         }
         "ao-est" => {
-            AoEst::<S::State, S::Control>::check_selector::<S, Sel>(&selector)
+            AoEst::<S::State, S::Control>::check_selector::<S, Sel>(selector)
                 .map_err(|e| ctx.selector_error(e.to_string()))?;
             let p = ctx.planner_params(AoEstParams::default(), check_ao_est)?;
             let mut counts = vec![0u32; AO_EST_COUNTS];
@@ -897,7 +1005,7 @@ pub fn status_name(status: Status) -> &'static str {
 fn execute<S: ShellSystem, P: Planner<S>, Sel: NodeSelector<S>>(
     problem: &Problem<'_, S>,
     mut planner: P,
-    mut selector: Sel,
+    selector: &mut Sel,
     ctx: &mut Ctx<'_>,
 ) -> Result<PlanOutcome, RunError> {
     let options = ctx.options;
@@ -922,7 +1030,7 @@ fn execute<S: ShellSystem, P: Planner<S>, Sel: NodeSelector<S>>(
 
     let mut clock = Clock::start(ctx.time_limit, options.max_iterations)
         .stop_at_first_solution(options.first_solution);
-    let report = planner.solve(problem, &mut tree, &mut selector, &mut rng, &mut clock);
+    let report = planner.solve(problem, &mut tree, selector, &mut rng, &mut clock);
     let elapsed = clock.elapsed().as_secs_f64();
     if report.status == Status::Unsupported {
         return Err(ctx.selector_error(format!(
@@ -990,6 +1098,7 @@ fn execute<S: ShellSystem, P: Planner<S>, Sel: NodeSelector<S>>(
                 } else {
                     0.0
                 },
+                agreement: None,
             }
         },
         path,

@@ -295,3 +295,73 @@ fn draws_svg_and_png() {
     // The IHDR chunk holds the width.
     assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 400);
 }
+
+/// `--shadow` leaves the run as it is and reports how an approximate copy
+/// of the selector agreed; `--approximate` changes the run; both are
+/// refused for the Euclidean selector and for a bad mode.
+#[test]
+fn shadow_measures_an_approximate_mode_without_changing_the_run() {
+    let base = [
+        "--selector",
+        "learned",
+        "--seed",
+        "3",
+        "--max-iterations",
+        "600",
+        "--set",
+        "turn_rate=0.5",
+    ];
+    let (_, exact) = plan("dubins_forest.toml", &base);
+    assert!(exact.selection.agreement.is_none());
+    let (text, shadowed) = plan(
+        "dubins_forest.toml",
+        &[&base[..], &["--shadow", "bounds:2"]].concat(),
+    );
+    assert_eq!(shadowed.digest, exact.digest);
+    assert_eq!(shadowed.selection.queries, exact.selection.queries);
+    assert_eq!(shadowed.selection.scored, exact.selection.scored);
+    let a = shadowed
+        .selection
+        .agreement
+        .clone()
+        .expect("an agreement report");
+    assert!(text.contains("\"agreement\""));
+    assert_eq!(a.mode, "bounds:2");
+    assert_eq!(a.judge, "exact");
+    assert_eq!(a.queries, exact.selection.queries);
+    assert!(a.same_node < a.queries && a.same_node > 0, "{a:?}");
+    assert!((a.agreement - a.same_node as f64 / a.queries as f64).abs() < 1e-12);
+    let (_, rough) = plan(
+        "dubins_forest.toml",
+        &[&base[..], &["--approximate", "nearest:4"]].concat(),
+    );
+    assert_ne!(rough.digest, exact.digest);
+    assert!(rough.selection.scored <= 4 * rough.selection.queries);
+
+    for (args, needle) in [
+        (
+            vec!["--approximate", "nearest:4"],
+            "learned and exact selectors",
+        ),
+        (
+            vec!["--selector", "learned", "--shadow", "nearest:33"],
+            "at most 32",
+        ),
+        (
+            vec!["--selector", "learned", "--approximate", "bounds:0"],
+            "at least 1",
+        ),
+        (
+            vec!["--selector", "learned", "--approximate", "near:3"],
+            "not `bounds` or `nearest`",
+        ),
+    ] {
+        let scene = scene_path("dubins_forest.toml");
+        let mut all = vec!["plan", scene.to_str().unwrap(), "--max-iterations", "10"];
+        all.extend(args.iter().copied());
+        let out = l4kde(&all);
+        assert!(!out.status.success(), "{args:?} accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

@@ -40,6 +40,23 @@
 //! If the index does not hold as many nodes as the tree (a planner that
 //! forgot a hook), the selector falls back to a full scan and counts it in
 //! [`IndexedSelector::fallbacks`].
+//!
+//! **Approximate modes** ([`IndexedSelector::approximate`], off by
+//! default) trade exactness for a cost that no longer grows with how loose
+//! the bounds are:
+//!
+//! * [`Approximation::LowestBounds`]`(k)` ends the search once `k`
+//!   candidates are scored and answers with the best of them: the `k`
+//!   admitted nodes of smallest lower bound (fewer when the bound proves
+//!   the rest cannot win, and then the answer is exact);
+//! * [`Approximation::NearestMetric`]`(k)` scores the `k` nodes nearest
+//!   under the index's metric (the Euclidean baseline's), found by one
+//!   k-nearest query, and answers with the best of them under the rule: a
+//!   learned re-ranking of the Euclidean neighbours.
+//!
+//! How often either returns the exact answer depends on the scorer, the
+//! system and the planner's queries: measure it on real runs with
+//! [`super::shadow::Shadow`] (`l4kde plan --shadow …`) before relying on it.
 
 use super::{
     scan, Choice, NodeSelector, Query, Rule, SelectionStats, SelectorFull, TransitionScorer,
@@ -74,6 +91,21 @@ pub struct IndexedSelector<'s, X, Sc> {
     /// Queries answered by a full scan because the index was out of step
     /// with the tree.
     pub fallbacks: u64,
+    /// Exact or approximate search ([`IndexedSelector::approximate`]).
+    approximation: Approximation,
+}
+
+/// How an [`IndexedSelector`] answers (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Approximation {
+    /// The exact answer of a full scan (the default).
+    #[default]
+    Exact,
+    /// The best of the (at most) `k` admitted nodes of smallest lower bound.
+    LowestBounds(usize),
+    /// The best of the `k` admitted nodes nearest under the index's metric
+    /// (at most [`BATCH`]).
+    NearestMetric(usize),
 }
 
 impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
@@ -103,6 +135,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scored: 0,
             queries: 0,
             fallbacks: 0,
+            approximation: Approximation::Exact,
         })
     }
 
@@ -139,6 +172,22 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         }
         self.prepared = prepared;
         Ok(())
+    }
+
+    /// Answers exactly or approximately from now on (see the module
+    /// docs). A `k` of 0 counts as 1; [`Approximation::NearestMetric`]
+    /// takes at most [`BATCH`] neighbours.
+    pub fn approximate(&mut self, approximation: Approximation) {
+        self.approximation = match approximation {
+            Approximation::Exact => Approximation::Exact,
+            Approximation::LowestBounds(k) => Approximation::LowestBounds(k.max(1)),
+            Approximation::NearestMetric(k) => Approximation::NearestMetric(k.clamp(1, BATCH)),
+        };
+    }
+
+    /// How the selector answers.
+    pub fn approximation(&self) -> Approximation {
+        self.approximation
     }
 
     /// The index (for its metric queries, e.g. SST's neighbourhoods).
@@ -213,6 +262,11 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
             self.scored += scored as u64;
             return id;
         }
+        if let Approximation::NearestMetric(k) = self.approximation {
+            let (choice, scored) = self.rerank_nearest(system, tree, query, k);
+            self.scored += scored as u64;
+            return choice.finish();
+        }
         // The two properties of a query that the search's inner loops test
         // become constants of its code (four instances).
         let costly = matches!(query.rule, Rule::Weighted { .. } | Rule::StateCost { .. })
@@ -229,6 +283,58 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
 }
 
 impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
+    /// [`Approximation::NearestMetric`]: the `k` admitted nodes nearest
+    /// under the index's metric, scored in one batch.
+    fn rerank_nearest<S: System<State = X>>(
+        &mut self,
+        system: &S,
+        tree: &TreeOf<'_, S>,
+        query: &Query<'_, X>,
+        k: usize,
+    ) -> (Choice, usize)
+    where
+        Sc: TransitionScorer<S>,
+    {
+        let k = k.clamp(1, BATCH);
+        let mut near = [(0u32, 0.0f32); BATCH];
+        let n = self
+            .index
+            .k_nearest_where(tree, query.target, &mut near[..k], |id| {
+                tree.slot(id as usize)
+                    .is_some_and(|node| query.admits(node.is_active(), node.cost))
+            });
+        let prep = self.scorer.prepares();
+        let target = query_target(system, query.target, prep);
+        let b = &mut self.scratch;
+        let mut m = 0;
+        for &(id, _) in &near[..n] {
+            let Some(node) = tree.slot(id as usize) else {
+                continue;
+            };
+            b.states[m] = node.state;
+            b.prepared[m] = match (prep, self.prepared.get(id as usize)) {
+                (false, _) => [0.0; 4],
+                (true, Some(p)) => *p,
+                (true, None) => system.prepare(&node.state),
+            };
+            b.ids[m] = NodeId(id);
+            b.costs[m] = node.cost;
+            m += 1;
+        }
+        let mut choice = Choice::new(query);
+        self.scorer.score_prepared(
+            system,
+            &b.states[..m],
+            &b.prepared[..m],
+            &target,
+            &mut b.scores[..m],
+        );
+        for i in 0..m {
+            choice.offer(b.ids[i], b.scores[i], b.costs[i]);
+        }
+        (choice, m)
+    }
+
     /// One bounded search; `PREP`: the scorer prepares states, `COST`: the
     /// rule or the filter involves cost-to-come.
     fn search<S: System<State = X>, const PREP: bool, const COST: bool>(
@@ -240,15 +346,12 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
     where
         Sc: TransitionScorer<S>,
     {
-        let limit = self.scorer.batch_hint().clamp(1, BATCH);
-        let target = if PREP {
-            PreparedState::new(system, query.target)
-        } else {
-            PreparedState {
-                state: *query.target,
-                prepared: [0.0; 4],
-            }
+        let max_scored = match self.approximation {
+            Approximation::LowestBounds(k) => k,
+            _ => usize::MAX,
         };
+        let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
+        let target = query_target(system, query.target, PREP);
         let mut v = Search::<'_, '_, S, Sc, PREP, COST> {
             scorer: &mut self.scorer,
             system,
@@ -261,10 +364,29 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             limit,
             grow: limit > 1,
             scored: 0,
+            max_scored,
             scratch: &mut self.scratch,
         };
         self.index.best_first(&mut v);
         (v.choice, v.scored)
+    }
+}
+
+/// The query's target with its [`Prepared`] quantities when the scorer
+/// reads them (`prepare`), else with zeros.
+#[inline]
+fn query_target<S: System>(
+    system: &S,
+    target: &S::State,
+    prepare: bool,
+) -> PreparedState<S::State> {
+    if prepare {
+        PreparedState::new(system, target)
+    } else {
+        PreparedState {
+            state: *target,
+            prepared: [0.0; 4],
+        }
     }
 }
 
@@ -323,6 +445,8 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool> {
     /// Whether `limit` doubles after each flush (scorers that batch).
     grow: bool,
     scored: usize,
+    /// The candidate limit: once this many are scored, the search ends.
+    max_scored: usize,
     scratch: &'a mut Scratch<S::State>,
 }
 
@@ -452,6 +576,10 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
 
     #[inline]
     fn bound(&mut self) -> f32 {
+        if self.scored >= self.max_scored {
+            // Approximate mode, limit reached: nothing more is visited.
+            return f32::NEG_INFINITY;
+        }
         let b = self.choice.prune_bound();
         b + b.abs() * (1.0 / 1_048_576.0)
     }
@@ -477,6 +605,12 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
         if self.grow {
             self.limit = (2 * self.limit).min(BATCH);
         }
+        if self.max_scored != usize::MAX {
+            self.limit = self
+                .limit
+                .min(self.max_scored.saturating_sub(self.scored))
+                .max(1);
+        }
         true
     }
 }
@@ -494,6 +628,7 @@ mod tests {
 
     use super::*;
     use crate::digest::tree_digest;
+    use crate::index::Metric;
     use crate::index::{HeapItem, KdNode, Link};
     use crate::plan::rrt::Rrt;
     use crate::plan::{IterationLimit, Planner, Status};
@@ -671,6 +806,18 @@ mod tests {
         v
     }
 
+    /// The query of a test case.
+    fn query_of(c: &Case) -> Query<'_, X> {
+        let (target, target_cost, rule, active_only, cost_below) = c;
+        Query {
+            target,
+            target_cost: *target_cost,
+            rule: *rule,
+            active_only: *active_only,
+            cost_below: *cost_below,
+        }
+    }
+
     fn check_equal<Sc: TransitionScorer<DubinsCar> + Clone>(
         p: &Problem<'_, DubinsCar>,
         tree: &TreeOf<'_, DubinsCar>,
@@ -695,14 +842,8 @@ mod tests {
         let max_cost = tree.iter().map(|(_, n)| n.cost).fold(0.0, f32::max);
         let mut scan_scorer = scorer;
         let mut scanned = 0u64;
-        for (target, target_cost, rule, active_only, cost_below) in queries(rng, p, max_cost) {
-            let q = Query {
-                target: &target,
-                target_cost,
-                rule,
-                active_only,
-                cost_below,
-            };
+        for case in queries(rng, p, max_cost) {
+            let q = query_of(&case);
             let (want, n) = scan(&mut scan_scorer, p.system(), tree, &q);
             scanned += n as u64;
             let got = sel.select(p.system(), tree, &q);
@@ -740,15 +881,7 @@ mod tests {
         for seed in [3u64, 4] {
             let mut rng = Rng::seed(seed);
             let mut slots = vec![DubinsNode::EMPTY; 1500];
-            let mut tree = Tree::new(&mut slots);
-            let r = Rrt::default().solve(
-                &p,
-                &mut tree,
-                &mut ScanSelector::new(EuclideanScorer),
-                &mut Rng::seed(seed),
-                &mut IterationLimit(20_000),
-            );
-            assert_eq!(r.status, Status::TreeFull);
+            let mut tree = full_tree(seed, &mut slots);
             // Some inactive nodes for the active-only filter.
             let ids: Vec<NodeId> = tree.iter().map(|(id, _)| id).collect();
             for &id in &ids {
@@ -833,5 +966,192 @@ mod tests {
         }
         assert_eq!(sel.fallbacks, 0);
         assert!(reused > 500, "ids were reused: {reused}");
+    }
+
+    /// An RRT tree of 1 500 nodes (full arena) for the approximate modes.
+    fn full_tree(seed: u64, slots: &mut [DubinsNode]) -> Tree<'_, X, [f32; 2]> {
+        let p = problem();
+        let mut tree = Tree::new(slots);
+        let r = Rrt::default().solve(
+            &p,
+            &mut tree,
+            &mut ScanSelector::new(EuclideanScorer),
+            &mut Rng::seed(seed),
+            &mut IterationLimit(20_000),
+        );
+        assert_eq!(r.status, Status::TreeFull);
+        tree
+    }
+
+    /// The rule's value of node `id` (not for best-in-ball).
+    fn value(
+        p: &Problem<'_, DubinsCar>,
+        tree: &TreeOf<'_, DubinsCar>,
+        q: &Query<'_, X>,
+        id: NodeId,
+    ) -> f32 {
+        let node = tree.get(id).unwrap();
+        let mut out = [0.0];
+        LearnedLike.score_batch(p.system(), &[node.state], q.target, &mut out);
+        let mut c = Choice::new(q);
+        c.offer(id, out[0], node.cost);
+        c.prune_bound()
+    }
+
+    #[test]
+    fn lowest_bounds_mode_scores_at_most_k_improves_with_k_and_is_exact_for_large_k() {
+        let p = problem();
+        let mut slots = vec![DubinsNode::EMPTY; 1500];
+        let tree = full_tree(5, &mut slots);
+        let mut rng = Rng::seed(6);
+        let max_cost = tree.iter().map(|(_, n)| n.cost).fold(0.0, f32::max);
+        let cases = queries(&mut rng, &p, max_cost);
+        let ks = [1usize, 2, 5, 8, 13, 40, 5000];
+        let mut answers = vec![Vec::new(); ks.len()];
+        let mut approximate_differs = 0;
+        for (slot, &k) in answers.iter_mut().zip(&ks) {
+            let mut st = Storage::new(1500, DEFAULT_BUCKET);
+            let mut sel = IndexedSelector::new(p.system(), LearnedLike, st.get()).unwrap();
+            sel.approximate(Approximation::LowestBounds(k));
+            assert_eq!(sel.approximation(), Approximation::LowestBounds(k));
+            for (id, _) in tree.iter() {
+                sel.inserted(p.system(), &tree, id).unwrap();
+            }
+            for case in &cases {
+                let q = query_of(case);
+                let before = sel.scored;
+                let got = sel.select(p.system(), &tree, &q);
+                assert!(
+                    sel.scored - before <= k as u64,
+                    "k {k}: {}",
+                    sel.scored - before
+                );
+                let want = scan(&mut LearnedLike, p.system(), &tree, &q).0;
+                if k >= 1500 {
+                    assert_eq!(got, want, "k {k} {q:?}");
+                } else if got != want {
+                    approximate_differs += 1;
+                }
+                slot.push(got);
+            }
+        }
+        // Small limits do change answers (the mode is not vacuous) ...
+        assert!(approximate_differs > 0);
+        // ... and a larger limit never picks a worse node (its candidates
+        // are the lowest bounds in the same order, a longer prefix).
+        for (i, case) in cases.iter().enumerate() {
+            let q = query_of(case);
+            if matches!(q.rule, Rule::BestInBall { .. }) {
+                continue;
+            }
+            let values: Vec<Option<f32>> = answers
+                .iter()
+                .map(|a| a[i].map(|id| value(&p, &tree, &q, id)))
+                .collect();
+            for w in values.windows(2) {
+                if let (Some(a), Some(b)) = (w[0], w[1]) {
+                    assert!(b <= a * (1.0 + 1e-5), "query {i}: {values:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_metric_mode_is_the_best_of_the_k_metric_nearest() {
+        let p = problem();
+        let mut slots = vec![DubinsNode::EMPTY; 1500];
+        let tree = full_tree(7, &mut slots);
+        let metric = Metric::of(p.system());
+        let mut rng = Rng::seed(9);
+        let max_cost = tree.iter().map(|(_, n)| n.cost).fold(0.0, f32::max);
+        for k in [1usize, 8, 32, 1000] {
+            let mut st = Storage::new(1500, DEFAULT_BUCKET);
+            let mut sel = IndexedSelector::new(p.system(), LearnedLike, st.get()).unwrap();
+            sel.approximate(Approximation::NearestMetric(k));
+            let k = k.min(BATCH);
+            assert_eq!(sel.approximation(), Approximation::NearestMetric(k));
+            for (id, _) in tree.iter() {
+                sel.inserted(p.system(), &tree, id).unwrap();
+            }
+            for case in queries(&mut rng, &p, max_cost) {
+                let q = query_of(&case);
+                let target = case.0;
+                // Reference: sort the admitted nodes by (distance, id), keep
+                // k, and let the rule choose among them.
+                let mut near: Vec<(f32, NodeId)> = tree
+                    .iter()
+                    .filter(|(_, n)| q.admits(n.is_active(), n.cost))
+                    .map(|(id, n)| (metric.distance(&n.state, &target), id))
+                    .collect();
+                near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                near.truncate(k);
+                let mut choice = Choice::new(&q);
+                for &(_, id) in &near {
+                    let node = tree.get(id).unwrap();
+                    let mut out = [0.0];
+                    LearnedLike.score_batch(p.system(), &[node.state], &target, &mut out);
+                    choice.offer(id, out[0], node.cost);
+                }
+                assert_eq!(
+                    sel.select(p.system(), &tree, &q),
+                    choice.finish(),
+                    "k {k} {q:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_shadowed_run_is_the_reference_run_and_measures_the_shadow() {
+        use crate::select::shadow::Shadow;
+        let p = problem();
+        let run = |shadow: Option<Approximation>| {
+            let mut slots = vec![DubinsNode::EMPTY; 1200];
+            let mut tree = Tree::new(&mut slots);
+            let (mut a, mut b) = (
+                Storage::new(1200, DEFAULT_BUCKET),
+                Storage::new(1200, DEFAULT_BUCKET),
+            );
+            let scorer = ExactDubinsScorer::default();
+            let reference = IndexedSelector::new(p.system(), scorer, a.get()).unwrap();
+            let mut limit = Rng::seed(1);
+            let mut clock = IterationLimit(3_000);
+            match shadow {
+                None => {
+                    let mut sel = reference;
+                    let r = Rrt::default().solve(&p, &mut tree, &mut sel, &mut limit, &mut clock);
+                    (r, tree_digest(&tree), None, sel.queries)
+                }
+                Some(mode) => {
+                    let mut copy = IndexedSelector::new(p.system(), scorer, b.get()).unwrap();
+                    copy.approximate(mode);
+                    let mut sel = Shadow::new(reference, copy, scorer);
+                    let r = Rrt::default().solve(&p, &mut tree, &mut sel, &mut limit, &mut clock);
+                    (
+                        r,
+                        tree_digest(&tree),
+                        Some(sel.stats),
+                        sel.reference.queries,
+                    )
+                }
+            }
+        };
+        let (r0, d0, _, q0) = run(None);
+        let (r1, d1, same, q1) = run(Some(Approximation::Exact));
+        let (r2, d2, rough, q2) = run(Some(Approximation::LowestBounds(1)));
+        assert_eq!((r0, d0, q0), (r1, d1, q1));
+        assert_eq!((r0, d0, q0), (r2, d2, q2));
+        let (same, rough) = (same.unwrap(), rough.unwrap());
+        assert_eq!(same.queries, q0);
+        assert_eq!((same.same_node, same.worse, same.ratio_max), (q0, 0, 1.0));
+        assert_eq!(rough.queries, q0);
+        // The judge is the reference's own scorer, so the shadow can only
+        // lose, and with one candidate it does, sometimes.
+        assert!(rough.same_node < q0 && rough.worse > 0, "{rough:?}");
+        assert!(
+            rough.mean_ratio() > 1.0 && rough.ratio_max > 1.0,
+            "{rough:?}"
+        );
+        assert!(rough.agreement() > 0.0 && rough.agreement() < 1.0);
     }
 }

@@ -27,6 +27,7 @@ pub mod euclidean;
 pub mod exact;
 pub mod indexed;
 pub mod learned;
+pub mod shadow;
 
 use crate::system::{Prepared, PreparedState, System};
 use crate::tree::{NodeId, Tree};
