@@ -79,11 +79,12 @@ pub struct AgreementReport {
     /// `same_node / queries`.
     pub agreement: f64,
     /// Mean over queries of its pick's value over the exact pick's, as the
-    /// judge prices them (1 where they agree; SST's best-in-ball queries
-    /// are not priced).
-    pub mean_value_ratio: f64,
+    /// judge prices them (1 where they agree); `None` when no query was
+    /// priced (SST's best-in-ball queries are not: their value is not one
+    /// number).
+    pub mean_value_ratio: Option<f64>,
     /// The largest such ratio.
-    pub max_value_ratio: f64,
+    pub max_value_ratio: Option<f64>,
     /// Priced queries on which its pick is worse by more than 10⁻⁴.
     pub worse: u64,
     /// The judge's name (`exact` where the system has an exact cost, else

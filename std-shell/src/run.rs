@@ -917,8 +917,8 @@ where
         queries: st.queries,
         same_node: st.same_node,
         agreement: st.agreement(),
-        mean_value_ratio: st.mean_ratio(),
-        max_value_ratio: f64::from(st.ratio_max),
+        mean_value_ratio: (st.priced > 0).then(|| st.mean_ratio()),
+        max_value_ratio: (st.priced > 0).then(|| f64::from(st.ratio_max)),
         worse: st.worse,
         judge: shadowed.judge.name().to_string(),
     });

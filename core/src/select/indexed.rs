@@ -268,14 +268,20 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
             return choice.finish();
         }
         // The two properties of a query that the search's inner loops test
-        // become constants of its code (four instances).
+        // become constants of its code (four instances), and so does the
+        // candidate limit of the approximate mode, which takes the general
+        // instance (preparing and costed is correct for any scorer and
+        // rule, only slower), so the exact searches do not test it.
         let costly = matches!(query.rule, Rule::Weighted { .. } | Rule::StateCost { .. })
             || query.cost_below < f32::INFINITY;
         let (choice, scored) = match (self.scorer.prepares(), costly) {
-            (false, false) => self.search::<S, false, false>(system, tree, query),
-            (false, true) => self.search::<S, false, true>(system, tree, query),
-            (true, false) => self.search::<S, true, false>(system, tree, query),
-            (true, true) => self.search::<S, true, true>(system, tree, query),
+            _ if matches!(self.approximation, Approximation::LowestBounds(_)) => {
+                self.search::<S, true, true, true>(system, tree, query)
+            }
+            (false, false) => self.search::<S, false, false, false>(system, tree, query),
+            (false, true) => self.search::<S, false, true, false>(system, tree, query),
+            (true, false) => self.search::<S, true, false, false>(system, tree, query),
+            (true, true) => self.search::<S, true, true, false>(system, tree, query),
         };
         self.scored += scored as u64;
         choice.finish()
@@ -336,8 +342,9 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
     }
 
     /// One bounded search; `PREP`: the scorer prepares states, `COST`: the
-    /// rule or the filter involves cost-to-come.
-    fn search<S: System<State = X>, const PREP: bool, const COST: bool>(
+    /// rule or the filter involves cost-to-come, `LIMIT`: the search ends
+    /// after [`Approximation::LowestBounds`]'s candidates.
+    fn search<S: System<State = X>, const PREP: bool, const COST: bool, const LIMIT: bool>(
         &mut self,
         system: &S,
         tree: &TreeOf<'_, S>,
@@ -347,12 +354,12 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         Sc: TransitionScorer<S>,
     {
         let max_scored = match self.approximation {
-            Approximation::LowestBounds(k) => k,
+            Approximation::LowestBounds(k) if LIMIT => k,
             _ => usize::MAX,
         };
         let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
         let target = query_target(system, query.target, PREP);
-        let mut v = Search::<'_, '_, S, Sc, PREP, COST> {
+        let mut v = Search::<'_, '_, S, Sc, PREP, COST, LIMIT> {
             scorer: &mut self.scorer,
             system,
             tree,
@@ -430,7 +437,7 @@ impl<X: Vector> Scratch<X> {
 
 /// The best-first visitor of one query (`PREP`, `COST`: see
 /// [`IndexedSelector::search`]).
-struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool> {
+struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const LIMIT: bool> {
     scorer: &'a mut Sc,
     system: &'a S,
     tree: &'a TreeOf<'t, S>,
@@ -450,8 +457,8 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool> {
     scratch: &'a mut Scratch<S::State>,
 }
 
-impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool>
-    Search<'_, '_, S, Sc, PREP, COST>
+impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, const LIMIT: bool>
+    Search<'_, '_, S, Sc, PREP, COST, LIMIT>
 {
     /// The prepared quantities of node `id` with state `x`: kept, computed,
     /// or (for a scorer that does not read them) zeros.
@@ -467,8 +474,8 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool>
     }
 }
 
-impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Visitor<S::State>
-    for Search<'_, '_, S, Sc, PREP, COST>
+impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, const LIMIT: bool>
+    Visitor<S::State> for Search<'_, '_, S, Sc, PREP, COST, LIMIT>
 {
     /// The rule's value bound ([`Choice::value_bound`]) at the scorer's
     /// cell bound and the cell's smallest cost-to-come; `+∞` for a cell
@@ -576,7 +583,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
 
     #[inline]
     fn bound(&mut self) -> f32 {
-        if self.scored >= self.max_scored {
+        if LIMIT && self.scored >= self.max_scored {
             // Approximate mode, limit reached: nothing more is visited.
             return f32::NEG_INFINITY;
         }
@@ -605,7 +612,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
         if self.grow {
             self.limit = (2 * self.limit).min(BATCH);
         }
-        if self.max_scored != usize::MAX {
+        if LIMIT {
             self.limit = self
                 .limit
                 .min(self.max_scored.saturating_sub(self.scored))
