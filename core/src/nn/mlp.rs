@@ -64,7 +64,25 @@ pub struct Mlp<'a> {
     /// [`Kernel::Dsp`] unless [`Mlp::with_kernel`] asked for the scalar one.
     #[cfg(all(target_arch = "arm", l4kde_dsp))]
     kernel: Kernel,
+    /// Bit `k`: hidden layer `k` takes the DSP forward pass's fused
+    /// requantisation (`arm::fusable`).
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    fused: u8,
+    /// The fused layers' prepared constants, layer after layer, for as
+    /// many channels as fit ([`DSP_CHANNELS`]).
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    dsp: [super::simd::arm::Fused; DSP_CHANNELS],
+    /// Per layer, where its channels start in `dsp`, or `u16::MAX`.
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    dsp_start: [u16; MAX_LAYERS],
 }
+
+/// How many hidden channels an [`Mlp`] on a Cortex-M4/M7 prepares the
+/// fused requantisation constants of [`Kernel::Dsp`] for (16 bytes each,
+/// 2.5 KiB: the paper's 160 hidden channels). A layer beyond the budget
+/// runs the same forward pass with its constants decoded per row.
+#[cfg(all(target_arch = "arm", l4kde_dsp))]
+pub const DSP_CHANNELS: usize = 160;
 
 /// How many hidden channels [`Mlp`] prepares requantisation constants for
 /// when it is built (16 bytes each, so 4 KiB on 64-bit hosts): the paper's
@@ -75,18 +93,13 @@ pub struct Mlp<'a> {
 /// is copied into several scorers and stack frames, and 4 KiB each would
 /// not fit beside the tree in the LM3S6965's 64 KiB of RAM, so every
 /// evaluation prepares its channels as it goes. The results are the same
-/// bits either way.
-///
-/// On a Cortex-M4/M7 (`thumbv7em-*`, whose boards have the RAM) the budget
-/// is the paper's 160 channels (2.5 KiB): decoding the constants per
-/// evaluation costs more than the DSP kernel's multiply-adds.
+/// bits either way. On a Cortex-M4/M7 the batched forward pass of
+/// [`Kernel::Dsp`] reads its own table instead ([`DSP_CHANNELS`]), so
+/// only single evaluations ([`Mlp::predict`]) decode their constants.
 #[cfg(target_pointer_width = "64")]
 pub const PREPARED_CHANNELS: usize = 256;
 /// See the 64-bit definition.
-#[cfg(all(not(target_pointer_width = "64"), l4kde_dsp))]
-pub const PREPARED_CHANNELS: usize = 160;
-/// See the 64-bit definition.
-#[cfg(all(not(target_pointer_width = "64"), not(l4kde_dsp)))]
+#[cfg(not(target_pointer_width = "64"))]
 pub const PREPARED_CHANNELS: usize = 0;
 
 type Act = [i16; MAX_WIDTH];
@@ -95,7 +108,7 @@ type Act = [i16; MAX_WIDTH];
 /// Cortex-M4/M7 kernel reads them two inputs at a time, two words at once
 /// (`LDRD`, which needs the alignment).
 #[repr(C, align(8))]
-struct Acts4([Act; 4]);
+pub(crate) struct Acts4(pub(crate) [Act; 4]);
 
 impl<'a> Mlp<'a> {
     /// Parses, validates and prepares a weights file for the system named `system`.
@@ -153,11 +166,46 @@ impl<'a> Mlp<'a> {
             }
             simd
         };
+        #[cfg(all(target_arch = "arm", l4kde_dsp))]
+        let (fused, dsp, dsp_start) = {
+            use super::simd::arm::{fusable, Fused};
+            let mut bits = 0u8;
+            let mut dsp = [Fused::default(); DSP_CHANNELS];
+            let mut st = [u16::MAX; MAX_LAYERS];
+            let mut used = 0;
+            for (k, l) in r.layers.iter().enumerate() {
+                let Some(q) = l.requant.as_ref().filter(|q| fusable(q.shift)) else {
+                    continue;
+                };
+                bits |= 1 << k;
+                let Some(slots) = dsp.get_mut(used..used + usize::from(l.outputs)) else {
+                    continue;
+                };
+                for (o, (slot, ((b, m0), &sh))) in slots
+                    .iter_mut()
+                    .zip(i32s(l.bias).zip(i32s(q.multiplier)).zip(q.shift))
+                    .enumerate()
+                {
+                    *slot = Fused::new(o, b, m0, i32::from(sh as i8));
+                }
+                if let Some(s) = st.get_mut(k) {
+                    *s = used as u16;
+                }
+                used += slots.len();
+            }
+            (bits, dsp, st)
+        };
         Mlp {
             #[cfg(target_arch = "x86_64")]
             simd,
             #[cfg(all(target_arch = "arm", l4kde_dsp))]
             kernel: Kernel::Dsp,
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            fused,
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            dsp,
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            dsp_start,
             prepared,
             start,
             dim,
@@ -272,6 +320,50 @@ impl<'a> Mlp<'a> {
             match self.prepared_layer(k, l) {
                 Some(chs) => hidden4(rows, chs.iter().copied(), inputs, next, bounds, &dot4),
                 None => hidden4(rows, channels(l, q), inputs, next, bounds, &dot4),
+            }
+            core::mem::swap(&mut cur, &mut next);
+        }
+        [0; 4]
+    }
+
+    /// [`Mlp::accumulator4`] on [`Kernel::Dsp`]: whole layers through
+    /// `arm::hidden4` and `arm::last4`, on activations stored in the
+    /// swizzled order of `arm::pos`. The same bits.
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    #[inline(always)]
+    fn accumulator4_dsp(&self, x: [&FeatureVec; 4]) -> [i32; 4] {
+        use super::simd::arm;
+        let mut a = Acts4([[0i16; MAX_WIDTH]; 4]);
+        let mut b = Acts4([[0i16; MAX_WIDTH]; 4]);
+        let zp = self.input_zp;
+        for (xa, xi) in a.0.iter_mut().zip(x) {
+            for (i, ((&v, &off), &k)) in xi
+                .iter()
+                .zip(&self.offset)
+                .zip(&self.factor)
+                .take(self.dim)
+                .enumerate()
+            {
+                if let Some(o) = xa.get_mut(arm::pos(i)) {
+                    *o = i16::from(quantize_input(v, off, k, zp)) - zp as i16;
+                }
+            }
+        }
+        let (mut cur, mut next) = (&mut a, &mut b);
+        for (k, l) in self.layers().iter().enumerate() {
+            let Some(q) = &l.requant else {
+                return arm::last4(l, cur);
+            };
+            let bounds = Bounds::new(q.output.zero_point, l.relu);
+            let table = self.dsp_start.get(k).and_then(|&st| {
+                self.dsp
+                    .get(usize::from(st)..usize::from(st) + usize::from(l.outputs))
+            });
+            match table {
+                Some(chs) if arm::prepared_fits(usize::from(l.inputs), bounds) => {
+                    arm::hidden4_prepared(l, chs, cur, next)
+                }
+                _ => arm::hidden4(l, q, bounds, self.fused & (1 << k) != 0, cur, next),
             }
             core::mem::swap(&mut cur, &mut next);
         }
@@ -445,29 +537,25 @@ impl<'a> Mlp<'a> {
             // A remainder of fewer than four samples is padded to four:
             // one group on the DSP kernel costs less than a single
             // evaluation on the scalar one.
-            Kernel::Dsp => self.batch4_padded(inputs, &mut emit, dot4),
+            Kernel::Dsp => self.batch4_dsp(inputs, &mut emit),
             _ => self.batch4(inputs, &mut emit, dot4_scalar),
         }
         #[cfg(not(any(target_arch = "x86_64", all(target_arch = "arm", l4kde_dsp))))]
         self.batch4(inputs, &mut emit, dot4_scalar);
     }
 
-    /// Four samples at a time through `dot4`, and a remainder of one to
-    /// three samples as one more group padded with copies of its last one
+    /// Four samples at a time through the DSP forward pass
+    /// ([`Mlp::accumulator4_dsp`]), and a remainder of one to three
+    /// samples as one more group padded with copies of its last one
     /// (their results are dropped).
     #[cfg(all(target_arch = "arm", l4kde_dsp))]
     #[inline(always)]
-    fn batch4_padded(
-        &self,
-        inputs: &[FeatureVec],
-        emit: &mut impl FnMut(usize, i32),
-        dot4: impl Fn(&[u8], [&[i16]; 4]) -> [i32; 4] + Copy,
-    ) {
+    fn batch4_dsp(&self, inputs: &[FeatureVec], emit: &mut impl FnMut(usize, i32)) {
         let mut i = 0;
         for x in inputs.chunks(4) {
             let Some(last) = x.last() else { break };
             let at = |k: usize| x.get(k).unwrap_or(last);
-            let accs = self.accumulator4_by([at(0), at(1), at(2), at(3)], dot4);
+            let accs = self.accumulator4_dsp([at(0), at(1), at(2), at(3)]);
             for acc in accs.into_iter().take(x.len()) {
                 emit(i, acc);
                 i += 1;

@@ -241,6 +241,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         Sc: TransitionScorer<S>,
     {
         let limit = self.scorer.batch_hint().clamp(1, BATCH);
+        let grow = limit > 1 && self.scorer.batch_grows();
         let target = if PREP {
             PreparedState::new(system, query.target)
         } else {
@@ -259,7 +260,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             choice: Choice::new(query),
             n: 0,
             limit,
-            grow: limit > 1,
+            grow,
             scored: 0,
             scratch: &mut self.scratch,
         };

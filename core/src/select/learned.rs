@@ -55,6 +55,15 @@ pub struct LearnedScorer<'w> {
 /// the selection benchmark measures the trade-off.
 pub const LEARNED_BATCH: usize = 4;
 
+/// Whether the learned scorer's batches grow in a bounded search
+/// ([`TransitionScorer::batch_grows`]): on x86-64, whose SIMD kernels
+/// evaluate 8 or 16 candidates for little more than 4, yes; elsewhere no,
+/// as the network's four-sample kernel costs the same per candidate in
+/// any batch of four or more, and a candidate that a tighter bound would
+/// have pruned is pure cost (on the Cortex-M4F it cut the candidates
+/// scored per selection from 51 to the count in the README).
+pub const LEARNED_BATCH_GROWS: bool = cfg!(target_arch = "x86_64");
+
 impl<'w> LearnedScorer<'w> {
     /// A scorer for system `S`: refuses a network trained for another system
     /// or with a feature width that does not match `S`'s feature map.
@@ -174,6 +183,11 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
 
     fn batch_hint(&self) -> usize {
         self.batch.max(1)
+    }
+
+    /// [`LEARNED_BATCH_GROWS`].
+    fn batch_grows(&self) -> bool {
+        LEARNED_BATCH_GROWS
     }
 
     /// [`System::time_lower_bound_box`](crate::system::System::time_lower_bound_box): never above the bound of a state in

@@ -189,6 +189,16 @@ pub trait TransitionScorer<S: System> {
     fn batch_hint(&self) -> usize {
         BATCH
     }
+
+    /// Whether the bounded search doubles the batch after each one, from
+    /// [`TransitionScorer::batch_hint`] up to [`BATCH`] (a scorer that runs
+    /// faster per candidate in large batches), or keeps every batch at the
+    /// hint (one whose cost per candidate does not fall beyond it: each
+    /// candidate scored then had a bound below the best score so far).
+    /// The answer never depends on it. Default: `true`.
+    fn batch_grows(&self) -> bool {
+        true
+    }
 }
 
 /// Counts of a selector's work, for reports and benchmarks.

@@ -21,8 +21,9 @@
 //! and commutative, so the bits are the same. `tests/nn_kernels.rs` and the
 //! golden vectors check it on the board.
 
-use super::super::format::MAX_WIDTH;
-use super::super::kernel::dot4_scalar;
+use super::super::format::{LayerRecord, Requant, MAX_WIDTH};
+use super::super::kernel::{dot4_scalar, Bounds};
+use super::super::mlp::Acts4;
 use core::arch::asm;
 
 /// `SXTB16`: bytes 0 and 2 of `w`, sign-extended, as the low and high
@@ -211,4 +212,492 @@ unsafe fn dot4_strided(row: *const u8, x: *const i16, body: usize) -> [i32; 4] {
         );
     }
     [a0, a1, a2, a3]
+}
+
+// ---------------------------------------------------------------------------
+// The forward pass of `Kernel::Dsp`: whole layers, swizzled activations and
+// the requantisation fused into `SMMLA`.
+// ---------------------------------------------------------------------------
+
+/// Where activation `i` of a layer sits in the Dsp forward pass's buffers:
+/// within each group of four, the middle two are swapped (`x0 x2 x1 x3`).
+///
+/// `SXTB16` of a weight word `w0 w1 w2 w3` gives the halves `(w0, w2)` and,
+/// rotated by 8, `(w1, w3)`; with the inputs stored in this order the two
+/// words that one `LDRD` reads are `(x0, x2)` and `(x1, x3)`, so each pair
+/// of weights meets its pair of inputs without regrouping (no `PKHBT` or
+/// `PKHTB`, and no prepared copy of the weights: the row is read in place).
+/// Each layer writes its outputs at these positions, so the next one reads
+/// them ready.
+#[inline(always)]
+pub(crate) const fn pos(i: usize) -> usize {
+    (i & !3) | ((i & 1) << 1) | ((i >> 1) & 1)
+}
+
+/// Whether a hidden layer's channels all take the fused requantisation of
+/// [`requant_fused`]: every total shift `s = 31 + shift` is at least 33,
+/// i.e. `shift ∈ [2, 31]`.
+pub(crate) fn fusable(shifts: &[u8]) -> bool {
+    shifts.iter().all(|&s| (2..=31).contains(&(s as i8)))
+}
+
+/// One step of the row kernel: four weights of the row at `[row, #w]`,
+/// the inputs of the four samples at `[x, #x0]`, `[x, #x1]`, … (the
+/// samples' buffers [`STRIDE`] apart).
+macro_rules! step {
+    ($w:literal, $x0:literal, $x1:literal, $x2:literal, $x3:literal) => {
+        concat!(
+            "ldr {w}, [{row}, #",
+            $w,
+            "]\n",
+            "sxtb16 {t}, {w}, ror #8\n",
+            "sxtb16 {w}, {w}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x1,
+            "]\n",
+            "smlad {a1}, {w}, {s}, {a1}\n",
+            "smlad {a1}, {t}, {u}, {a1}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x2,
+            "]\n",
+            "smlad {a2}, {w}, {s}, {a2}\n",
+            "smlad {a2}, {t}, {u}, {a2}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x3,
+            "]\n",
+            "smlad {a3}, {w}, {s}, {a3}\n",
+            "smlad {a3}, {t}, {u}, {a3}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x0,
+            "]\n",
+            "smlad {a0}, {w}, {s}, {a0}\n",
+            "smlad {a0}, {t}, {u}, {a0}\n",
+        )
+    };
+}
+
+/// The first step of a pass: as [`step!`] at offset 0, with both pointers
+/// advanced by the pass's length (`row` by `$dw` bytes, `x` by `$dx`) on
+/// their first load, so that the loop needs no separate additions; the
+/// later steps of the pass address from the advanced pointers.
+macro_rules! first_step {
+    ($dw:literal, $dx:literal) => {
+        concat!(
+            "ldr {w}, [{row}], #",
+            $dw,
+            "\n",
+            "sxtb16 {t}, {w}, ror #8\n",
+            "sxtb16 {w}, {w}\n",
+            "ldrd {s}, {u}, [{x}, #256]\n",
+            "smlad {a1}, {w}, {s}, {a1}\n",
+            "smlad {a1}, {t}, {u}, {a1}\n",
+            "ldrd {s}, {u}, [{x}, #512]\n",
+            "smlad {a2}, {w}, {s}, {a2}\n",
+            "smlad {a2}, {t}, {u}, {a2}\n",
+            "ldrd {s}, {u}, [{x}, #768]\n",
+            "smlad {a3}, {w}, {s}, {a3}\n",
+            "smlad {a3}, {t}, {u}, {a3}\n",
+            "ldrd {s}, {u}, [{x}], #",
+            $dx,
+            "\n",
+            "smlad {a0}, {w}, {s}, {a0}\n",
+            "smlad {a0}, {t}, {u}, {a0}\n",
+        )
+    };
+}
+
+/// The dot products of one weight row of `n` int8 weights with four
+/// samples' swizzled inputs ([`pos`]), each accumulator starting at `init`:
+/// `init + Σ_i w_i · x_k[pos(i)]`, wrapping, for `k = 0..4`.
+///
+/// Passes of 32 weights (8 steps of 15 instructions, 16 multiply-adds
+/// each, plus 2 of loop control), then single steps of 4 weights, then
+/// the `n mod 4` last weights in Rust. Exact for the reasons in the
+/// module docs: `SMLAD`'s products are exact and its sums wrap, in any
+/// order.
+///
+/// # Safety
+///
+/// `row` must be readable for `n` bytes (any alignment), `x` 8-byte
+/// aligned and readable for `3·STRIDE + pos(n − 1) + 1` `i16` when
+/// `n > 0` (every position below `n` rounded up to 4 of every sample).
+#[inline(always)]
+unsafe fn row4(row: *const u8, x: *const i16, n: usize, init: i32) -> [i32; 4] {
+    let (mut a0, mut a1, mut a2, mut a3) = (init, init, init, init);
+    let body = n & !3;
+    // SAFETY (both blocks): the caller's contract. The pass loop reads
+    // the first `n & !31` bytes of the row, one unaligned word at a time
+    // (`LDR` allows it on ARMv7-M), and per pass the 8-byte aligned
+    // words of the samples' inputs `x + k·STRIDE + [0, 32)` (`LDRD`
+    // offsets from −64 to 760 bytes, inside the instruction's ±1020);
+    // the step loop then reads the row's next words up to `body` and the
+    // inputs likewise, 4 a step.
+    unsafe {
+        let (mut r, mut xp) = (row, x);
+        let passes_end = row.add(n & !31);
+        if n >= 32 {
+            asm!(
+                "2:",
+                first_step!("32", "64"),
+                step!("-28", "-56", "200", "456", "712"),
+                step!("-24", "-48", "208", "464", "720"),
+                step!("-20", "-40", "216", "472", "728"),
+                step!("-16", "-32", "224", "480", "736"),
+                step!("-12", "-24", "232", "488", "744"),
+                step!("-8", "-16", "240", "496", "752"),
+                step!("-4", "-8", "248", "504", "760"),
+                "cmp {row}, {end}",
+                "bne 2b",
+                row = inout(reg) r,
+                x = inout(reg) xp,
+                end = in(reg) passes_end,
+                w = out(reg) _,
+                t = out(reg) _,
+                s = out(reg) _,
+                u = out(reg) _,
+                a0 = inout(reg) a0,
+                a1 = inout(reg) a1,
+                a2 = inout(reg) a2,
+                a3 = inout(reg) a3,
+                options(nostack, readonly),
+            );
+        }
+        let steps_end = row.add(body);
+        if r != steps_end {
+            asm!(
+                "2:",
+                first_step!("4", "8"),
+                "cmp {row}, {end}",
+                "bne 2b",
+                row = inout(reg) r => _,
+                x = inout(reg) xp => _,
+                end = in(reg) steps_end,
+                w = out(reg) _,
+                t = out(reg) _,
+                s = out(reg) _,
+                u = out(reg) _,
+                a0 = inout(reg) a0,
+                a1 = inout(reg) a1,
+                a2 = inout(reg) a2,
+                a3 = inout(reg) a3,
+                options(nostack, readonly),
+            );
+        }
+        for i in body..n {
+            let w = i32::from(*row.add(i) as i8);
+            let p = x.add(pos(i));
+            a0 = a0.wrapping_add(w * i32::from(*p));
+            a1 = a1.wrapping_add(w * i32::from(*p.add(STRIDE)));
+            a2 = a2.wrapping_add(w * i32::from(*p.add(2 * STRIDE)));
+            a3 = a3.wrapping_add(w * i32::from(*p.add(3 * STRIDE)));
+        }
+    }
+    [a0, a1, a2, a3]
+}
+
+/// The requantisation rule for a channel with total shift `s = k + 32 ≥ 33`,
+/// from the accumulator `acc = b + d` (bias included):
+///
+/// ```text
+/// ⌊(acc·M0 + 2^(s−1)) / 2^s⌋ = (⌊acc·M0 / 2^32⌋ + 2^(k−1)) >> k
+///                           = SMMLA(acc, M0, 2^(k−1)) >> k
+/// ```
+///
+/// `2^(s−1) = 2^(k−1) · 2^32` is a whole multiple of `2^32`, so it passes
+/// through the first floor division unchanged, and nested floor divisions
+/// by powers of two compose. `SMMLA` computes `⌊(acc·M0 + r·2^32) / 2^32⌋`
+/// from the exact 64-bit product: with `|acc| < 2^31`, `M0 < 2^31` and
+/// `k ≤ 30` the sum is below `2^30 + 2^29` in magnitude, so nothing
+/// wraps, and the result (below `2^30`) needs no `i32` saturation. Two
+/// instructions instead of the reference's 64-bit multiply-add and shift.
+#[inline(always)]
+fn requant_fused(acc: i32, m0: i32, r: i32, k: i32) -> i32 {
+    let y: i32;
+    // SAFETY: register-only DSP and shift instructions; no memory, no flags.
+    unsafe {
+        asm!(
+            "smmla {y}, {a}, {m}, {r}",
+            "asr {y}, {y}, {k}",
+            y = lateout(reg) y,
+            a = in(reg) acc,
+            m = in(reg) m0,
+            r = in(reg) r,
+            k = in(reg) k,
+            options(pure, nomem, nostack, preserves_flags),
+        );
+    }
+    y
+}
+
+/// `clamp(y, 0, 255)` in one `USAT`.
+#[inline(always)]
+fn usat8(y: i32) -> i32 {
+    let r: i32;
+    // SAFETY: a register-only saturation; it may set the sticky Q flag
+    // (ignored), so the flags are not declared preserved.
+    unsafe {
+        asm!("usat {r}, #8, {y}", r = lateout(reg) r, y = in(reg) y,
+             options(pure, nomem, nostack));
+    }
+    r
+}
+
+/// Reads the `i32` at `bytes[4·i..]`, little-endian (`0` past the end).
+#[inline(always)]
+fn le_i32(bytes: &[u8], i: usize) -> i32 {
+    match bytes.get(4 * i..4 * i + 4) {
+        Some(&[a, b, c, d]) => i32::from_le_bytes([a, b, c, d]),
+        _ => 0,
+    }
+}
+
+/// The number of output channels a layer can compute: its stated outputs,
+/// limited to what its weights, biases and requantisation constants hold
+/// and to [`MAX_WIDTH`] (validated weights always hold them all).
+#[inline(always)]
+fn channels_held(l: &LayerRecord<'_>, ni: usize, q: Option<&Requant<'_>>) -> usize {
+    let mut no = usize::from(l.outputs).min(MAX_WIDTH).min(l.bias.len() / 4);
+    if ni > 0 {
+        no = no.min(l.weights.len() / ni);
+    }
+    if let Some(q) = q {
+        no = no.min(q.multiplier.len() / 4).min(q.shift.len());
+    }
+    no
+}
+
+/// One hidden layer of [`Kernel::Dsp`](super::Kernel::Dsp)'s forward pass
+/// for four samples: from the swizzled inputs `cur` ([`pos`]) to the
+/// swizzled, requantised outputs `next`, each value the reference's
+/// `code − zero point`. `fused` (a layer that [`fusable`] accepts) takes
+/// [`requant_fused`] with the bias as the accumulator's start; otherwise
+/// each channel's [`Channel`](super::super::kernel::Channel) and
+/// [`requant_act`](super::super::kernel::requant_act). The bits are the
+/// reference's either way.
+#[inline(always)]
+pub(crate) fn hidden4(
+    l: &LayerRecord<'_>,
+    q: &Requant<'_>,
+    bounds: Bounds,
+    fused: bool,
+    cur: &Acts4,
+    next: &mut Acts4,
+) {
+    let ni = usize::from(l.inputs).min(MAX_WIDTH);
+    let no = channels_held(l, ni, Some(q));
+    let (lo, hi) = (bounds.lo as i32, bounds.hi as i32);
+    let x = cur.0.as_ptr().cast::<i16>();
+    let out = next.0.as_mut_ptr().cast::<i16>();
+    let w = l.weights.as_ptr();
+    match (fused, lo == 0 && hi == 255) {
+        (true, true) => {
+            for o in 0..no {
+                let (b, m0, sh) = (le_i32(l.bias, o), le_i32(q.multiplier, o), shift(q, o));
+                // SAFETY: `no ≤` the rows the weights hold, so row `o`'s
+                // `ni` bytes are inside them; `cur` is four 8-byte aligned
+                // rows of `MAX_WIDTH ≥ ni` inputs `STRIDE` apart (`Acts4`),
+                // and `pos` keeps every position below `ni` rounded up to 4
+                // `≤ MAX_WIDTH`.
+                let acc = unsafe { row4(w.add(o * ni), x, ni, b) };
+                let (r, k) = (1i32 << ((sh - 2) & 31), sh - 1);
+                // SAFETY: `pos(o) < MAX_WIDTH` for `o < no ≤ MAX_WIDTH`,
+                // inside each of the four rows of `next`.
+                unsafe {
+                    let p = out.add(pos(o));
+                    *p = usat8(requant_fused(acc[0], m0, r, k)) as i16;
+                    *p.add(STRIDE) = usat8(requant_fused(acc[1], m0, r, k)) as i16;
+                    *p.add(2 * STRIDE) = usat8(requant_fused(acc[2], m0, r, k)) as i16;
+                    *p.add(3 * STRIDE) = usat8(requant_fused(acc[3], m0, r, k)) as i16;
+                }
+            }
+        }
+        (true, false) => {
+            for o in 0..no {
+                let (b, m0, sh) = (le_i32(l.bias, o), le_i32(q.multiplier, o), shift(q, o));
+                // SAFETY: as in the first arm.
+                let acc = unsafe { row4(w.add(o * ni), x, ni, b) };
+                let (r, k) = (1i32 << ((sh - 2) & 31), sh - 1);
+                let y = |a: i32| requant_fused(a, m0, r, k).max(lo).min(hi) as i16;
+                // SAFETY: as in the first arm.
+                unsafe {
+                    let p = out.add(pos(o));
+                    *p = y(acc[0]);
+                    *p.add(STRIDE) = y(acc[1]);
+                    *p.add(2 * STRIDE) = y(acc[2]);
+                    *p.add(3 * STRIDE) = y(acc[3]);
+                }
+            }
+        }
+        (false, _) => {
+            for o in 0..no {
+                let ch = super::super::kernel::Channel::new(
+                    le_i32(l.bias, o),
+                    le_i32(q.multiplier, o),
+                    shift(q, o),
+                );
+                // SAFETY: as in the first arm.
+                let acc = unsafe { row4(w.add(o * ni), x, ni, 0) };
+                let y = |d: i32| super::super::kernel::requant_act(d, &ch, bounds);
+                // SAFETY: as in the first arm.
+                unsafe {
+                    let p = out.add(pos(o));
+                    *p = y(acc[0]);
+                    *p.add(STRIDE) = y(acc[1]);
+                    *p.add(2 * STRIDE) = y(acc[2]);
+                    *p.add(3 * STRIDE) = y(acc[3]);
+                }
+            }
+        }
+    }
+}
+
+/// Channel `o`'s shift, sign-extended.
+#[inline(always)]
+fn shift(q: &Requant<'_>, o: usize) -> i32 {
+    q.shift.get(o).map_or(0, |&s| i32::from(s as i8))
+}
+
+/// The last layer's accumulators (`bias + Σ w·x`, channel 0) of four
+/// samples from their swizzled inputs.
+#[inline(always)]
+pub(crate) fn last4(l: &LayerRecord<'_>, cur: &Acts4) -> [i32; 4] {
+    let ni = usize::from(l.inputs).min(MAX_WIDTH);
+    if channels_held(l, ni, None) == 0 {
+        return [0; 4];
+    }
+    // SAFETY: the layer holds at least one row of `ni` weights; `cur` as
+    // in `hidden4`.
+    unsafe {
+        row4(
+            l.weights.as_ptr(),
+            cur.0.as_ptr().cast::<i16>(),
+            ni,
+            le_i32(l.bias, 0),
+        )
+    }
+}
+
+/// One hidden channel's constants for [`requant_fused`], prepared when the
+/// [`Mlp`](super::super::Mlp) is built: the bias (the accumulator's start),
+/// `M0`, the rounding term `2^(k−1)`, and the shift `k = s − 32` with the
+/// channel's output position in the higher bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(C, align(16))]
+pub(crate) struct Fused {
+    /// The bias.
+    pub b: i32,
+    /// The multiplier `M0`.
+    pub m0: i32,
+    /// `2^(k−1)`.
+    pub r: i32,
+    /// `k = s − 32 ∈ [1, 30]` in bits 0–7 (all that a register-shifted
+    /// `ASR` reads), and the byte offset `2·pos(o)` of channel `o`'s
+    /// output in a sample's buffer from bit 8.
+    pub kpos: i32,
+}
+
+impl Fused {
+    /// The constants of channel `o` with bias `b`, multiplier `m0` and
+    /// `shift ∈ [2, 31]` (a layer that [`fusable`] accepts).
+    pub(crate) fn new(o: usize, b: i32, m0: i32, shift: i32) -> Self {
+        Fused {
+            b,
+            m0,
+            r: 1 << ((shift - 2) & 31),
+            kpos: ((shift - 1) & 0xff) | ((2 * pos(o.min(MAX_WIDTH - 1))) << 8) as i32,
+        }
+    }
+}
+
+/// Whether [`hidden4_prepared`] runs a layer of `ni` inputs with output
+/// bounds `bounds`: one pass of 32 weights per row, and the clamp of a
+/// ReLU layer with zero point −128 (`[0, 255]`, one `USAT`).
+pub(crate) fn prepared_fits(ni: usize, bounds: Bounds) -> bool {
+    ni == 32 && bounds.lo == 0 && bounds.hi == 255
+}
+
+/// [`hidden4`] of a fused layer that [`prepared_fits`] accepts, from its
+/// prepared constants `chs` (one per channel, in order), as one assembly
+/// loop over the rows: each starts its four accumulators at the bias
+/// (the first step's `SMLAD`s add it), runs the 8 steps of a pass of
+/// [`row4`], requantises ([`requant_fused`] and `USAT`) and stores the
+/// four outputs at the position `chs` holds. 138 instructions a row for
+/// 128 multiply-adds, nothing spilled. The bits are [`hidden4`]'s.
+#[inline(always)]
+pub(crate) fn hidden4_prepared(l: &LayerRecord<'_>, chs: &[Fused], cur: &Acts4, next: &mut Acts4) {
+    let no = channels_held(l, 32, None).min(chs.len());
+    if usize::from(l.inputs) != 32 || no == 0 {
+        return;
+    }
+    let ch = chs.as_ptr();
+    // SAFETY: the loop runs rows `0..no`: row `o` is the weights' bytes
+    // `[32·o, 32·o + 32)` (`no ≤` the rows they hold), read as unaligned
+    // words; `x` is `Acts4`, four 8-byte aligned rows of `MAX_WIDTH ≥ 32`
+    // inputs of which it reads the first 32 (`LDRD` offsets up to 760);
+    // `ch` walks `chs[..no]` (16-byte aligned `Fused`, read by field
+    // offsets) and stops at its end; each output goes to byte offset
+    // `2·pos(o) < 2·MAX_WIDTH` of the four rows of `next`.
+    unsafe {
+        asm!(
+            "2:",
+            "ldr {a0}, [{ch}], #16",
+            "ldr {w}, [{row}], #32",
+            "sxtb16 {t}, {w}, ror #8",
+            "sxtb16 {w}, {w}",
+            "ldrd {s}, {u}, [{x}, #256]",
+            "smlad {a1}, {w}, {s}, {a0}",
+            "smlad {a1}, {t}, {u}, {a1}",
+            "ldrd {s}, {u}, [{x}, #512]",
+            "smlad {a2}, {w}, {s}, {a0}",
+            "smlad {a2}, {t}, {u}, {a2}",
+            "ldrd {s}, {u}, [{x}, #768]",
+            "smlad {a3}, {w}, {s}, {a0}",
+            "smlad {a3}, {t}, {u}, {a3}",
+            "ldrd {s}, {u}, [{x}]",
+            "smlad {a0}, {w}, {s}, {a0}",
+            "smlad {a0}, {t}, {u}, {a0}",
+            step!("-28", "8", "264", "520", "776"),
+            step!("-24", "16", "272", "528", "784"),
+            step!("-20", "24", "280", "536", "792"),
+            step!("-16", "32", "288", "544", "800"),
+            step!("-12", "40", "296", "552", "808"),
+            step!("-8", "48", "304", "560", "816"),
+            step!("-4", "56", "312", "568", "824"),
+            "ldrd {w}, {t}, [{ch}, #-12]",
+            "ldr {s}, [{ch}, #-4]",
+            "smmla {a0}, {a0}, {w}, {t}",
+            "smmla {a1}, {a1}, {w}, {t}",
+            "smmla {a2}, {a2}, {w}, {t}",
+            "smmla {a3}, {a3}, {w}, {t}",
+            "asr {a0}, {a0}, {s}",
+            "asr {a1}, {a1}, {s}",
+            "asr {a2}, {a2}, {s}",
+            "asr {a3}, {a3}, {s}",
+            "usat {a0}, #8, {a0}",
+            "usat {a1}, #8, {a1}",
+            "usat {a2}, #8, {a2}",
+            "usat {a3}, #8, {a3}",
+            "add {w}, {out}, {s}, lsr #8",
+            "strh {a0}, [{w}]",
+            "strh {a1}, [{w}, #256]",
+            "strh {a2}, [{w}, #512]",
+            "strh {a3}, [{w}, #768]",
+            "cmp {ch}, {end}",
+            "bne 2b",
+            row = inout(reg) l.weights.as_ptr() => _,
+            x = in(reg) cur.0.as_ptr().cast::<i16>(),
+            ch = inout(reg) ch => _,
+            end = in(reg) ch.add(no),
+            out = in(reg) next.0.as_mut_ptr().cast::<i16>(),
+            w = out(reg) _,
+            t = out(reg) _,
+            s = out(reg) _,
+            u = out(reg) _,
+            a0 = out(reg) _,
+            a1 = out(reg) _,
+            a2 = out(reg) _,
+            a3 = out(reg) _,
+            options(nostack),
+        );
+    }
 }
