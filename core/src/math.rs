@@ -55,7 +55,10 @@ pub fn cos(x: f32) -> f32 {
 /// `libm` issues `sqrtss` from inline assembly that the compiler cannot
 /// see through; there the same instruction comes from the `_mm_sqrt_ss`
 /// intrinsic, which loops over it can vectorise (`sqrtps`, also
-/// correctly rounded).
+/// correctly rounded). On a Cortex-M4F/M7 with its FPU (`cfg(l4kde_vfp)`,
+/// set by the build script) it is the FPU's `VSQRT.F32`, correctly
+/// rounded as well, instead of `libm`'s software loop (a few hundred
+/// instructions, 8 % of a learned selection there).
 #[inline(always)]
 pub fn sqrt(x: f32) -> f32 {
     #[cfg(target_arch = "x86_64")]
@@ -65,7 +68,32 @@ pub fn sqrt(x: f32) -> f32 {
         // move a value through a register.
         unsafe { _mm_cvtss_f32(_mm_sqrt_ss(_mm_set_ss(x))) }
     }
-    #[cfg(not(target_arch = "x86_64"))]
+    #[cfg(all(target_arch = "arm", l4kde_vfp))]
+    {
+        let y: u32;
+        // SAFETY: FPU register moves and one `VSQRT.F32` (every
+        // `thumbv7em-*-eabihf` target has the FPU); no memory access.
+        // Stable Rust offers no floating-point register operands on Arm
+        // (`sreg` needs an unstable target feature), so the value goes
+        // through `s0`, whose old contents are saved in `t` and restored.
+        // The instruction may set the FPSCR's cumulative exception
+        // flags, which nothing reads.
+        unsafe {
+            core::arch::asm!(
+                "vmov {t}, s0",
+                "vmov s0, {x}",
+                "vsqrt.f32 s0, s0",
+                "vmov {y}, s0",
+                "vmov s0, {t}",
+                x = in(reg) x.to_bits(),
+                y = lateout(reg) y,
+                t = out(reg) _,
+                options(pure, nomem, nostack, preserves_flags),
+            );
+        }
+        f32::from_bits(y)
+    }
+    #[cfg(not(any(target_arch = "x86_64", all(target_arch = "arm", l4kde_vfp))))]
     {
         libm::sqrtf(x)
     }

@@ -457,8 +457,8 @@ fn le_i32(bytes: &[u8], i: usize) -> i32 {
 #[inline(always)]
 fn channels_held(l: &LayerRecord<'_>, ni: usize, q: Option<&Requant<'_>>) -> usize {
     let mut no = usize::from(l.outputs).min(MAX_WIDTH).min(l.bias.len() / 4);
-    if ni > 0 {
-        no = no.min(l.weights.len() / ni);
+    if let Some(rows) = l.weights.len().checked_div(ni) {
+        no = no.min(rows);
     }
     if let Some(q) = q {
         no = no.min(q.multiplier.len() / 4).min(q.shift.len());
