@@ -75,6 +75,10 @@ pub struct Mlp<'a> {
     /// Per layer, where its channels start in `dsp`, or `u16::MAX`.
     #[cfg(all(target_arch = "arm", l4kde_dsp))]
     dsp_start: [u16; MAX_LAYERS],
+    /// The first layer's rows padded to 8 weights, when it is that
+    /// narrow (`arm::padded_fits`; the Dubins network's 5 inputs).
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    padded: Option<[u8; super::simd::arm::PADDED_BYTES]>,
 }
 
 /// How many hidden channels an [`Mlp`] on a Cortex-M4/M7 prepares the
@@ -195,6 +199,18 @@ impl<'a> Mlp<'a> {
             }
             (bits, dsp, st)
         };
+        #[cfg(all(target_arch = "arm", l4kde_dsp))]
+        let padded = r.layers.first().and_then(|l| {
+            let q = l.requant.as_ref()?;
+            let bounds = Bounds::new(q.output.zero_point, l.relu);
+            let fits = super::simd::arm::padded_fits(
+                usize::from(l.inputs),
+                usize::from(l.outputs),
+                bounds,
+            );
+            (fits && fused & 1 != 0 && dsp_start[0] != u16::MAX)
+                .then(|| super::simd::arm::pad_rows(l))
+        });
         Mlp {
             #[cfg(target_arch = "x86_64")]
             simd,
@@ -206,6 +222,8 @@ impl<'a> Mlp<'a> {
             dsp,
             #[cfg(all(target_arch = "arm", l4kde_dsp))]
             dsp_start,
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            padded,
             prepared,
             start,
             dim,
@@ -359,8 +377,9 @@ impl<'a> Mlp<'a> {
                 self.dsp
                     .get(usize::from(st)..usize::from(st) + usize::from(l.outputs))
             });
-            match table {
-                Some(chs) if arm::prepared_fits(usize::from(l.inputs), bounds) => {
+            match (table, &self.padded) {
+                (Some(chs), Some(rows)) if k == 0 => arm::hidden4_padded(l, rows, chs, cur, next),
+                (Some(chs), _) if arm::prepared_fits(usize::from(l.inputs), bounds) => {
                     arm::hidden4_prepared(l, chs, cur, next)
                 }
                 _ => arm::hidden4(l, q, bounds, self.fused & (1 << k) != 0, cur, next),

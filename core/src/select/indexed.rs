@@ -433,8 +433,13 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
         })
     }
 
+    /// Collects the node for the next flush. When the scorer prepares
+    /// states and the rule does not involve cost, `bound` is exactly the
+    /// scorer's bound of the node (from [`Visitor::point_bounds`], NaN as
+    /// `−∞`), and is kept in the score's slot for
+    /// [`TransitionScorer::score_prepared_bounded`].
     #[inline]
-    fn visit(&mut self, id: u32, _bound: f32) {
+    fn visit(&mut self, id: u32, bound: f32) {
         let Some(node) = self.tree.slot(id as usize) else {
             return;
         };
@@ -445,6 +450,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
         b.prepared[n] = prepared;
         b.ids[n] = NodeId(id);
         b.costs[n] = node.cost;
+        b.scores[n] = bound;
         self.n = n + 1;
         if self.n >= self.limit {
             self.flush();
@@ -463,13 +469,23 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool> Vis
             return false;
         }
         let b = &mut *self.scratch;
-        self.scorer.score_prepared(
-            self.system,
-            &b.states[..n],
-            &b.prepared[..n],
-            &self.target,
-            &mut b.scores[..n],
-        );
+        if PREP && !COST {
+            self.scorer.score_prepared_bounded(
+                self.system,
+                &b.states[..n],
+                &b.prepared[..n],
+                &self.target,
+                &mut b.scores[..n],
+            );
+        } else {
+            self.scorer.score_prepared(
+                self.system,
+                &b.states[..n],
+                &b.prepared[..n],
+                &self.target,
+                &mut b.scores[..n],
+            );
+        }
         for i in 0..n {
             self.choice.offer(b.ids[i], b.scores[i], b.costs[i]);
         }

@@ -85,6 +85,58 @@ impl<'w> LearnedScorer<'w> {
     pub fn mlp(&self) -> &Mlp<'w> {
         &self.mlp
     }
+
+    /// The network's predictions for chunks of up to 16 candidates, each
+    /// clamped to its lower bound: computed for the chunk at once
+    /// ([`System::time_lower_bounds_prepared`](crate::system::System::time_lower_bounds_prepared)),
+    /// or, with `GIVEN`, read from `out` on entry (see
+    /// [`TransitionScorer::score_prepared_bounded`]).
+    fn score_chunks<S: Featurize, const GIVEN: bool>(
+        &mut self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        out: &mut [f32],
+    ) {
+        // A scorer built for another system (a caller bypassing `new`) must
+        // not read garbage features: it falls back to the lower bound.
+        let usable = self.mlp.system() == S::NAME;
+        let kind = self.mlp.features();
+        let mut feats: [FeatureVec; CHUNK] = [[0.0; MAX_FEATURES]; CHUNK];
+        for ((xs, ps), os) in from
+            .chunks(CHUNK)
+            .zip(prepared.chunks(CHUNK))
+            .zip(out.chunks_mut(CHUNK))
+        {
+            let n = xs.len().min(ps.len()).min(os.len());
+            let os = &mut os[..n];
+            let mut lb = [0.0f32; CHUNK];
+            if GIVEN {
+                lb[..n].copy_from_slice(os);
+            } else {
+                system.time_lower_bounds_prepared(
+                    &xs[..n],
+                    &ps[..n],
+                    &to.state,
+                    &to.prepared,
+                    &mut lb[..n],
+                );
+            }
+            if usable {
+                for ((f, x), p) in feats.iter_mut().zip(xs).zip(ps) {
+                    system.features_prepared(kind, x, p, &to.state, &to.prepared, f);
+                }
+                self.mlp.predict_batch(&feats[..n], os);
+                self.evaluations += n as u64;
+            } else {
+                os.fill(0.0);
+            }
+            for (o, l) in os.iter_mut().zip(&lb) {
+                *o = o.max(*l);
+            }
+        }
+    }
 }
 
 impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
@@ -121,39 +173,23 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         to: &PreparedState<S::State>,
         out: &mut [f32],
     ) {
-        // A scorer built for another system (a caller bypassing `new`) must
-        // not read garbage features: it falls back to the lower bound.
-        let usable = self.mlp.system() == S::NAME;
-        let kind = self.mlp.features();
-        let mut feats: [FeatureVec; CHUNK] = [[0.0; MAX_FEATURES]; CHUNK];
-        for ((xs, ps), os) in from
-            .chunks(CHUNK)
-            .zip(prepared.chunks(CHUNK))
-            .zip(out.chunks_mut(CHUNK))
-        {
-            let n = xs.len().min(ps.len()).min(os.len());
-            let os = &mut os[..n];
-            if usable {
-                for ((f, x), p) in feats.iter_mut().zip(xs).zip(ps) {
-                    system.features_prepared(kind, x, p, &to.state, &to.prepared, f);
-                }
-                self.mlp.predict_batch(&feats[..n], os);
-                self.evaluations += n as u64;
-            } else {
-                os.fill(0.0);
-            }
-            let mut lb = [0.0f32; CHUNK];
-            system.time_lower_bounds_prepared(
-                &xs[..n],
-                &ps[..n],
-                &to.state,
-                &to.prepared,
-                &mut lb[..n],
-            );
-            for (o, l) in os.iter_mut().zip(&lb) {
-                *o = o.max(*l);
-            }
-        }
+        self.score_chunks::<S, false>(system, from, prepared, to, out);
+    }
+
+    /// [`TransitionScorer::score_prepared`] with each prediction clamped
+    /// to the bound given in `scores` (the same bits: the bound of a
+    /// candidate is the one [`TransitionScorer::score_prepared`] computes,
+    /// and a network's prediction is never NaN, so a NaN bound passed as
+    /// `−∞` clamps nothing either way).
+    fn score_prepared_bounded(
+        &mut self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        scores: &mut [f32],
+    ) {
+        self.score_chunks::<S, true>(system, from, prepared, to, scores);
     }
 
     fn lower_bound(&self, system: &S, from: &S::State, to: &S::State) -> f32 {

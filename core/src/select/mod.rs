@@ -141,6 +141,24 @@ pub trait TransitionScorer<S: System> {
         self.score_batch(system, from, &to.state, out)
     }
 
+    /// [`TransitionScorer::score_prepared`] of candidates whose
+    /// [`TransitionScorer::lower_bounds_prepared`] the caller already
+    /// computed: on entry `scores[i]` holds that bound of `from[i]` (its
+    /// bits, or `−∞` where it was NaN), on return the score. A scorer
+    /// whose score is clamped to the bound reuses it instead of computing
+    /// it again; the bits are [`TransitionScorer::score_prepared`]'s. The
+    /// default ignores the bounds.
+    fn score_prepared_bounded(
+        &mut self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        scores: &mut [f32],
+    ) {
+        self.score_prepared(system, from, prepared, to, scores)
+    }
+
     /// [`TransitionScorer::lower_bound`] with `prepared =
     /// system.prepare(from)` and a prepared target: the same bits.
     fn lower_bound_prepared(

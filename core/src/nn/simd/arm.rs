@@ -310,9 +310,10 @@ macro_rules! first_step {
 /// samples' swizzled inputs ([`pos`]), each accumulator starting at `init`:
 /// `init + Σ_i w_i · x_k[pos(i)]`, wrapping, for `k = 0..4`.
 ///
-/// Passes of 32 weights (8 steps of 15 instructions, 16 multiply-adds
-/// each, plus 2 of loop control), then single steps of 4 weights, then
-/// the `n mod 4` last weights in Rust. Exact for the reasons in the
+/// Steps of 4 weights (15 instructions for 16 multiply-adds, plus 2 of
+/// loop control), then the `n mod 4` last weights in Rust. (The layers
+/// the embedded networks run here take [`hidden4_prepared`] and
+/// [`hidden4_padded`] instead; this is the general case.) Exact for the reasons in the
 /// module docs: `SMLAD`'s products are exact and its sums wrap, in any
 /// order.
 ///
@@ -325,52 +326,21 @@ macro_rules! first_step {
 unsafe fn row4(row: *const u8, x: *const i16, n: usize, init: i32) -> [i32; 4] {
     let (mut a0, mut a1, mut a2, mut a3) = (init, init, init, init);
     let body = n & !3;
-    // SAFETY (both blocks): the caller's contract. The pass loop reads
-    // the first `n & !31` bytes of the row, one unaligned word at a time
-    // (`LDR` allows it on ARMv7-M), and per pass the 8-byte aligned
-    // words of the samples' inputs `x + k·STRIDE + [0, 32)` (`LDRD`
-    // offsets from −64 to 760 bytes, inside the instruction's ±1020);
-    // the step loop then reads the row's next words up to `body` and the
-    // inputs likewise, 4 a step.
+    // SAFETY: the caller's contract. The step loop reads the first
+    // `body` bytes of the row, one unaligned word at a time (`LDR` allows
+    // it on ARMv7-M), and per step the 8-byte aligned words of the
+    // samples' inputs `x + k·STRIDE + [4j, 4j + 4)` (`LDRD` offsets up to
+    // 768 bytes, inside the instruction's ±1020).
     unsafe {
-        let (mut r, mut xp) = (row, x);
-        let passes_end = row.add(n & !31);
-        if n >= 32 {
-            asm!(
-                "2:",
-                first_step!("32", "64"),
-                step!("-28", "-56", "200", "456", "712"),
-                step!("-24", "-48", "208", "464", "720"),
-                step!("-20", "-40", "216", "472", "728"),
-                step!("-16", "-32", "224", "480", "736"),
-                step!("-12", "-24", "232", "488", "744"),
-                step!("-8", "-16", "240", "496", "752"),
-                step!("-4", "-8", "248", "504", "760"),
-                "cmp {row}, {end}",
-                "bne 2b",
-                row = inout(reg) r,
-                x = inout(reg) xp,
-                end = in(reg) passes_end,
-                w = out(reg) _,
-                t = out(reg) _,
-                s = out(reg) _,
-                u = out(reg) _,
-                a0 = inout(reg) a0,
-                a1 = inout(reg) a1,
-                a2 = inout(reg) a2,
-                a3 = inout(reg) a3,
-                options(nostack, readonly),
-            );
-        }
         let steps_end = row.add(body);
-        if r != steps_end {
+        if body > 0 {
             asm!(
                 "2:",
                 first_step!("4", "8"),
                 "cmp {row}, {end}",
                 "bne 2b",
-                row = inout(reg) r => _,
-                x = inout(reg) xp => _,
+                row = inout(reg) row => _,
+                x = inout(reg) x => _,
                 end = in(reg) steps_end,
                 w = out(reg) _,
                 t = out(reg) _,
@@ -613,35 +583,50 @@ impl Fused {
 /// bounds `bounds`: one pass of 32 weights per row, and the clamp of a
 /// ReLU layer with zero point −128 (`[0, 255]`, one `USAT`).
 pub(crate) fn prepared_fits(ni: usize, bounds: Bounds) -> bool {
-    ni == 32 && bounds.lo == 0 && bounds.hi == 255
+    ni == 32 && usat_bounds(bounds)
 }
 
-/// [`hidden4`] of a fused layer that [`prepared_fits`] accepts, from its
-/// prepared constants `chs` (one per channel, in order), as one assembly
-/// loop over the rows: each starts its four accumulators at the bias
-/// (the first step's `SMLAD`s add it), runs the 8 steps of a pass of
-/// [`row4`], requantises ([`requant_fused`] and `USAT`) and stores the
-/// four outputs at the position `chs` holds. 138 instructions a row for
-/// 128 multiply-adds, nothing spilled. The bits are [`hidden4`]'s.
-#[inline(always)]
-pub(crate) fn hidden4_prepared(l: &LayerRecord<'_>, chs: &[Fused], cur: &Acts4, next: &mut Acts4) {
-    let no = channels_held(l, 32, None).min(chs.len());
-    if usize::from(l.inputs) != 32 || no == 0 {
-        return;
+/// Whether a layer's output clamp is `[0, 255]` (a ReLU layer with zero
+/// point −128), which one `USAT` applies.
+pub(crate) fn usat_bounds(bounds: Bounds) -> bool {
+    bounds.lo == 0 && bounds.hi == 255
+}
+
+/// Bytes of the padded copy of a narrow first layer that
+/// [`hidden4_padded`] reads: up to 32 rows of 8.
+pub(crate) const PADDED_BYTES: usize = 256;
+
+/// Whether [`hidden4_padded`] runs a first layer of `ni` inputs and `no`
+/// outputs with output bounds `bounds` (its rows padded to 8 weights).
+pub(crate) fn padded_fits(ni: usize, no: usize, bounds: Bounds) -> bool {
+    (1..=8).contains(&ni) && no * 8 <= PADDED_BYTES && usat_bounds(bounds)
+}
+
+/// The rows of `l` (at most 8 inputs, [`padded_fits`]) padded with zero
+/// weights to 8 bytes each, for [`hidden4_padded`].
+pub(crate) fn pad_rows(l: &LayerRecord<'_>) -> [u8; PADDED_BYTES] {
+    let mut out = [0u8; PADDED_BYTES];
+    let ni = usize::from(l.inputs);
+    if (1..=8).contains(&ni) {
+        for (dst, src) in out.chunks_exact_mut(8).zip(l.weights.chunks_exact(ni)) {
+            dst[..ni].copy_from_slice(src);
+        }
     }
-    let ch = chs.as_ptr();
-    // SAFETY: the loop runs rows `0..no`: row `o` is the weights' bytes
-    // `[32·o, 32·o + 32)` (`no ≤` the rows they hold), read as unaligned
-    // words; `x` is `Acts4`, four 8-byte aligned rows of `MAX_WIDTH ≥ 32`
-    // inputs of which it reads the first 32 (`LDRD` offsets up to 760);
-    // `ch` walks `chs[..no]` (16-byte aligned `Fused`, read by field
-    // offsets) and stops at its end; each output goes to byte offset
-    // `2·pos(o) < 2·MAX_WIDTH` of the four rows of `next`.
-    unsafe {
+    out
+}
+
+/// The row loop of [`hidden4_prepared`] and [`hidden4_padded`] in
+/// assembly: per row, the accumulators start at the bias (the first
+/// step's `SMLAD`s add it), the steps run (the first advancing the row by
+/// `$dw` bytes, then `$step`s addressing back from it), and the four
+/// sums are requantised ([`requant_fused`], `USAT`) and stored at the
+/// position the row's [`Fused`] holds.
+macro_rules! fused_rows {
+    ($row:expr, $x:expr, $ch:expr, $no:expr, $out:expr, $dw:literal $(, $step:expr)*) => {
         asm!(
             "2:",
             "ldr {a0}, [{ch}], #16",
-            "ldr {w}, [{row}], #32",
+            concat!("ldr {w}, [{row}], #", $dw),
             "sxtb16 {t}, {w}, ror #8",
             "sxtb16 {w}, {w}",
             "ldrd {s}, {u}, [{x}, #256]",
@@ -656,13 +641,7 @@ pub(crate) fn hidden4_prepared(l: &LayerRecord<'_>, chs: &[Fused], cur: &Acts4, 
             "ldrd {s}, {u}, [{x}]",
             "smlad {a0}, {w}, {s}, {a0}",
             "smlad {a0}, {t}, {u}, {a0}",
-            step!("-28", "8", "264", "520", "776"),
-            step!("-24", "16", "272", "528", "784"),
-            step!("-20", "24", "280", "536", "792"),
-            step!("-16", "32", "288", "544", "800"),
-            step!("-12", "40", "296", "552", "808"),
-            step!("-8", "48", "304", "560", "816"),
-            step!("-4", "56", "312", "568", "824"),
+            $($step,)*
             "ldrd {w}, {t}, [{ch}, #-12]",
             "ldr {s}, [{ch}, #-4]",
             "smmla {a0}, {a0}, {w}, {t}",
@@ -684,11 +663,11 @@ pub(crate) fn hidden4_prepared(l: &LayerRecord<'_>, chs: &[Fused], cur: &Acts4, 
             "strh {a3}, [{w}, #768]",
             "cmp {ch}, {end}",
             "bne 2b",
-            row = inout(reg) l.weights.as_ptr() => _,
-            x = in(reg) cur.0.as_ptr().cast::<i16>(),
-            ch = inout(reg) ch => _,
-            end = in(reg) ch.add(no),
-            out = in(reg) next.0.as_mut_ptr().cast::<i16>(),
+            row = inout(reg) $row => _,
+            x = in(reg) $x,
+            ch = inout(reg) $ch => _,
+            end = in(reg) $ch.add($no),
+            out = in(reg) $out,
             w = out(reg) _,
             t = out(reg) _,
             s = out(reg) _,
@@ -698,6 +677,79 @@ pub(crate) fn hidden4_prepared(l: &LayerRecord<'_>, chs: &[Fused], cur: &Acts4, 
             a2 = out(reg) _,
             a3 = out(reg) _,
             options(nostack),
+        )
+    };
+}
+
+/// [`hidden4`] of a fused layer that [`prepared_fits`] accepts, from its
+/// prepared constants `chs` (one per channel, in order), as one assembly
+/// loop over the rows ([`fused_rows!`]): 8 steps of [`row4`] a row, 138
+/// instructions for 128 multiply-adds, nothing spilled. The bits are
+/// [`hidden4`]'s.
+#[inline(always)]
+pub(crate) fn hidden4_prepared(l: &LayerRecord<'_>, chs: &[Fused], cur: &Acts4, next: &mut Acts4) {
+    let no = channels_held(l, 32, None).min(chs.len());
+    if usize::from(l.inputs) != 32 || no == 0 {
+        return;
+    }
+    let ch = chs.as_ptr();
+    // SAFETY: the loop runs rows `0..no`: row `o` is the weights' bytes
+    // `[32·o, 32·o + 32)` (`no ≤` the rows they hold), read as unaligned
+    // words; `x` is `Acts4`, four 8-byte aligned rows of `MAX_WIDTH ≥ 32`
+    // inputs of which it reads the first 32 (`LDRD` offsets up to 824);
+    // `ch` walks `chs[..no]` (16-byte aligned `Fused`, read by field
+    // offsets) and stops at its end; each output goes to byte offset
+    // `2·pos(o) < 2·MAX_WIDTH` of the four rows of `next`.
+    unsafe {
+        fused_rows!(
+            l.weights.as_ptr(),
+            cur.0.as_ptr().cast::<i16>(),
+            ch,
+            no,
+            next.0.as_mut_ptr().cast::<i16>(),
+            "32",
+            step!("-28", "8", "264", "520", "776"),
+            step!("-24", "16", "272", "528", "784"),
+            step!("-20", "24", "280", "536", "792"),
+            step!("-16", "32", "288", "544", "800"),
+            step!("-12", "40", "296", "552", "808"),
+            step!("-8", "48", "304", "560", "816"),
+            step!("-4", "56", "312", "568", "824")
+        );
+    }
+}
+
+/// [`hidden4`] of a fused first layer that [`padded_fits`] accepts, from
+/// its rows padded to 8 weights (`rows`, [`pad_rows`]) and its prepared
+/// constants `chs`: two steps of [`row4`] a row in [`fused_rows!`]. The
+/// padding weights are 0, so whatever the input buffer holds at the
+/// positions beyond `ni` adds nothing: the bits are [`hidden4`]'s.
+#[inline(always)]
+pub(crate) fn hidden4_padded(
+    l: &LayerRecord<'_>,
+    rows: &[u8; PADDED_BYTES],
+    chs: &[Fused],
+    cur: &Acts4,
+    next: &mut Acts4,
+) {
+    let no = usize::from(l.outputs).min(chs.len()).min(PADDED_BYTES / 8);
+    if no == 0 {
+        return;
+    }
+    let ch = chs.as_ptr();
+    // SAFETY: the loop runs rows `0..no` of `rows` (8 bytes each, `no ≤
+    // PADDED_BYTES / 8`); `x` is `Acts4`, of which it reads the first 8
+    // inputs of each of the four rows (`LDRD` offsets up to 776), all
+    // initialised `i16`; `ch` and the outputs as in `hidden4_prepared`.
+    unsafe {
+        fused_rows!(
+            rows.as_ptr(),
+            cur.0.as_ptr().cast::<i16>(),
+            ch,
+            no,
+            next.0.as_mut_ptr().cast::<i16>(),
+            "8",
+            step!("-4", "8", "264", "520", "776")
         );
     }
 }
