@@ -15,8 +15,10 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let mut storage = Box::new(DemoStorage::new());
     let golden = golden_check();
-    println!("{golden}");
-    if golden.0.is_err() {
+    for line in &golden {
+        println!("{line}");
+    }
+    if golden.iter().any(|line| line.result.is_err()) {
         return ExitCode::FAILURE;
     }
     for run in &DEMO_RUNS {

@@ -33,8 +33,8 @@
 //! [`DEMO_RUNS`] plans the forest with every planner (RRT, Anytime-RRT,
 //! AO-RRT, SST, SST\*, AO-EST) and the Euclidean selector, and with RRT
 //! and the learned selector of the embedded network, searched through the
-//! kd-tree. [`golden_check`] verifies the embedded network's golden
-//! vectors; its line is printed with the runs.
+//! kd-tree. [`golden_check`] verifies the embedded networks' golden
+//! vectors; its lines are printed with the runs.
 //!
 //! ## Extending
 //!
@@ -693,33 +693,51 @@ pub fn run_rrt_demo(
     run_demo(&run, storage)
 }
 
-/// The outcome of [`golden_check`]: its `Display` form is the result line
-/// `golden dubins cases=N ok` (or `failed: …`).
+/// One network's outcome in [`golden_check`]: its `Display` form is the
+/// result line `golden SYSTEM cases=N ok` (or `failed: …`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GoldenLine(pub Result<usize, GoldenMismatch>);
+pub struct GoldenLine {
+    /// The system the network is for.
+    pub system: &'static str,
+    /// The cases checked, or the first mismatch.
+    pub result: Result<usize, GoldenMismatch>,
+}
 
 impl fmt::Display for GoldenLine {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.0 {
-            Ok(n) => write!(f, "golden dubins cases={n} ok"),
-            Err(e) => write!(f, "golden dubins failed: {e}"),
+        match &self.result {
+            Ok(n) => write!(f, "golden {} cases={n} ok", self.system),
+            Err(e) => write!(f, "golden {} failed: {e}", self.system),
         }
     }
 }
 
-/// Verifies the embedded Dubins network against its golden vectors: every
-/// recorded accumulator and cost must come out bit for bit, from the
-/// portable reference ([`golden::verify`]), from the batched kernel of
-/// this target ([`Mlp::accumulators`], the path a selection takes) and
-/// from a single [`Mlp::predict`].
+/// Verifies each embedded network (Dubins car, tractor–trailer, double
+/// pendulum) against its golden vectors: every recorded accumulator and
+/// cost must come out bit for bit, from the portable reference
+/// ([`golden::verify`]), from the batched kernel of this target
+/// ([`Mlp::accumulators`], the path a selection takes) and from a single
+/// [`Mlp::predict`]. The three networks take different paths through a
+/// kernel (5, 10 and 14 inputs), so all are checked on the board.
 #[inline(never)]
-pub fn golden_check() -> GoldenLine {
-    let result = match crate::nn::embedded::dubins() {
-        Ok(mlp) => golden::verify(&mlp, crate::nn::embedded::DUBINS_GOLDEN)
-            .and_then(|n| verify_kernels(&mlp, crate::nn::embedded::DUBINS_GOLDEN).map(|_| n)),
-        Err(_) => Err(GoldenMismatch::BadFile("weights/dubins.l4w does not parse")),
+pub fn golden_check() -> [GoldenLine; 3] {
+    use crate::nn::embedded as e;
+    let check = |system: &'static str, mlp: Result<Mlp<'static>, _>, golden: &[u8]| {
+        let result = match mlp {
+            Ok(mlp) => {
+                golden::verify(&mlp, golden).and_then(|n| verify_kernels(&mlp, golden).map(|_| n))
+            }
+            Err(_) => Err(GoldenMismatch::BadFile(
+                "an embedded weights file does not parse",
+            )),
+        };
+        GoldenLine { system, result }
     };
-    GoldenLine(result)
+    [
+        check("dubins", e::dubins(), e::DUBINS_GOLDEN),
+        check("trailer", e::trailer(), e::TRAILER_GOLDEN),
+        check("pendulum", e::pendulum(), e::PENDULUM_GOLDEN),
+    ]
 }
 
 /// The golden cases through [`Mlp::accumulators`] (in groups of 7, so
@@ -1098,9 +1116,14 @@ mod tests {
 
     #[test]
     fn the_golden_line_reports_the_checked_cases() {
-        let line = format!("{}", golden_check());
-        assert!(line.starts_with("golden dubins cases="), "{line}");
-        assert!(line.ends_with(" ok"), "{line}");
+        for (line, system) in golden_check().iter().zip(["dubins", "trailer", "pendulum"]) {
+            let line = format!("{line}");
+            assert!(
+                line.starts_with(&format!("golden {system} cases=")),
+                "{line}"
+            );
+            assert!(line.ends_with(" ok"), "{line}");
+        }
     }
 
     #[test]

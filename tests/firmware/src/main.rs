@@ -1,6 +1,6 @@
 //! The l4kde demo plans on an emulated Cortex-M.
 //!
-//! The firmware checks the embedded network's golden vectors, runs every
+//! The firmware checks the embedded networks' golden vectors, runs every
 //! run of [`l4kde_core::demo::DEMO_RUNS`] (every planner on the Dubins
 //! forest, and RRT with the learned selector) in a [`DemoStorage`] kept in
 //! a `static`, prints one result line per check and run through
@@ -197,12 +197,7 @@ fn main() -> ! {
 
     let to_insns = |t: u64| t * calibration_insns / calibration_ticks.max(1);
 
-    let t0 = ticks();
-    let golden = golden_check();
-    let elapsed = ticks().saturating_sub(t0);
-    hprintln!("{}", golden);
-    hprintln!("# golden check instructions={}", to_insns(elapsed));
-    if golden.0.is_err() {
+    if !check_golden(&to_insns) {
         fail();
     }
 
@@ -284,6 +279,22 @@ fn main() -> ! {
     loop {
         cortex_m::asm::bkpt();
     }
+}
+
+/// Runs and prints the golden check ([`golden_check`]) and its
+/// instruction count; `false` if a network failed it. Out of line, so
+/// that its result lines do not stay in `main`'s frame below every
+/// run's stack.
+#[inline(never)]
+fn check_golden(to_insns: &dyn Fn(u64) -> u64) -> bool {
+    let t0 = ticks();
+    let golden = golden_check();
+    let elapsed = ticks().saturating_sub(t0);
+    for line in &golden {
+        hprintln!("{}", line);
+    }
+    hprintln!("# golden check instructions={}", to_insns(elapsed));
+    golden.iter().all(|line| line.result.is_ok())
 }
 
 /// Runs SysTick from the core clock over its full 24-bit range, counting
