@@ -11,7 +11,18 @@
 //! `SMLAD`s: 5 instructions per four weights shared by the four samples,
 //! 4 per sample, for 16 multiply-adds (CMSIS-NN reorders the weights
 //! offline instead to skip the regrouping; here the weights are read in
-//! place from flash, and the regrouping is shared by four samples).
+//! place from flash, and the regrouping is shared by four samples). That
+//! is [`dot4_dsp`], the [`dot4`](super::super::kernel::dot4) of this
+//! target.
+//!
+//! The batched forward pass of an `Mlp` ([`hidden4`], [`hidden4_prepared`],
+//! [`hidden4_padded`], [`last4`]) goes further: it stores the activations
+//! in the order of [`pos`] (the middle two of every four swapped), so
+//! that the halves of `SXTB16` meet their inputs as one `LDRD` reads them
+//! and no regrouping is left (15 instructions per 16 multiply-adds), and
+//! it requantises with `SMMLA` ([`requant_fused`]). The golden vectors
+//! of all three embedded networks and the firmware's digests check it on
+//! the board.
 //!
 //! **Exact.** `SMLAD` multiplies signed 16-bit halves into exact 32-bit
 //! products and adds them and the accumulator modulo `2^32` (it only sets

@@ -27,8 +27,12 @@
 //! `cfg(target_feature = "dsp")` for these targets (`rustc --print cfg`
 //! lists no Arm features), so the core's build script sets
 //! `cfg(l4kde_dsp)` from the target name, as the `cortex-m` crate does. It
-//! reads the weights in place and holds no prepared copy. On other targets
-//! only the scalar reference exists.
+//! reads the weights in place, from activations stored in a swizzled
+//! order that `SXTB16`'s halves match, and requantises with `SMMLA`; the
+//! `Mlp` keeps each hidden channel's fused constants and, for a first
+//! layer of at most 8 inputs, its rows padded to 8 weights (the `arm`
+//! module has the layout and why the bits are the reference's). On other
+//! targets only the scalar reference exists.
 //!
 //! ## Layout: lanes are output channels
 //!
