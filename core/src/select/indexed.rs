@@ -358,6 +358,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             _ => usize::MAX,
         };
         let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
+        let grow = limit > 1 && self.scorer.batch_grows();
         let target = query_target(system, query.target, PREP);
         let mut v = Search::<'_, '_, S, Sc, PREP, COST, LIMIT> {
             scorer: &mut self.scorer,
@@ -369,7 +370,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             choice: Choice::new(query),
             n: 0,
             limit,
-            grow: limit > 1,
+            grow,
             scored: 0,
             max_scored,
             scratch: &mut self.scratch,
@@ -563,8 +564,13 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         })
     }
 
+    /// Collects the node for the next flush. When the scorer prepares
+    /// states and the rule does not involve cost, `bound` is exactly the
+    /// scorer's bound of the node (from [`Visitor::point_bounds`], NaN as
+    /// `−∞`), and is kept in the score's slot for
+    /// [`TransitionScorer::score_prepared_bounded`].
     #[inline]
-    fn visit(&mut self, id: u32, _bound: f32) {
+    fn visit(&mut self, id: u32, bound: f32) {
         let Some(node) = self.tree.slot(id as usize) else {
             return;
         };
@@ -575,6 +581,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         b.prepared[n] = prepared;
         b.ids[n] = NodeId(id);
         b.costs[n] = node.cost;
+        b.scores[n] = bound;
         self.n = n + 1;
         if self.n >= self.limit {
             self.flush();
@@ -597,13 +604,23 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             return false;
         }
         let b = &mut *self.scratch;
-        self.scorer.score_prepared(
-            self.system,
-            &b.states[..n],
-            &b.prepared[..n],
-            &self.target,
-            &mut b.scores[..n],
-        );
+        if PREP && !COST {
+            self.scorer.score_prepared_bounded(
+                self.system,
+                &b.states[..n],
+                &b.prepared[..n],
+                &self.target,
+                &mut b.scores[..n],
+            );
+        } else {
+            self.scorer.score_prepared(
+                self.system,
+                &b.states[..n],
+                &b.prepared[..n],
+                &self.target,
+                &mut b.scores[..n],
+            );
+        }
         for i in 0..n {
             self.choice.offer(b.ids[i], b.scores[i], b.costs[i]);
         }
