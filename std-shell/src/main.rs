@@ -477,6 +477,10 @@ struct TrainArgs {
     /// Also write the training summary as JSON here.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// Quantisation-aware epochs at the end (fake-quantised int8 weights and
+    /// activations, straight-through gradients); 0: float training only.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    qat_epochs: usize,
 }
 
 fn train_network(a: TrainArgs) -> Result<()> {
@@ -495,6 +499,7 @@ fn train_network(a: TrainArgs) -> Result<()> {
         max_seconds: a.max_seconds,
         curve: a.curve,
         progress: true,
+        qat_epochs: a.qat_epochs,
     };
     let s = train::train_file(&opts)?;
     let text = serde_json::to_string_pretty(&s)?;

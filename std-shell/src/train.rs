@@ -34,6 +34,23 @@
 //! deterministic for a seed (and independent of the thread count) unless a
 //! wall-time budget cuts training short.
 //!
+//! # Quantisation-aware training
+//!
+//! With [`MlpParams::qat_epochs`] `n > 0` the last `n` epochs (or `n` more
+//! after early stopping ends the float phase) train the network as the
+//! int8 kernel will run it: the inputs are scaled min–max onto `[−1, 1]`
+//! instead of standardised (the int8 input has one scale for all features,
+//! which then resolves each of them equally), and every forward pass
+//! fake-quantises the normalised input, the weights (per output channel,
+//! symmetric) and each hidden layer's output (affine, ranges from the float
+//! net's activations over [`QAT_CALIBRATION`] training rows, recomputed
+//! every [`QAT_RANGE_EVERY`] minibatches), exactly as [`crate::quantise`]
+//! will ([`net`], *Quantisation-aware training*). Gradients are
+//! straight-through. The step size is multiplied by [`QAT_LR_FACTOR`] when
+//! the phase begins, validation uses the fake-quantised net, and the best
+//! quantisation-aware epoch is kept. With `n = 0` (the default) training
+//! is float only and reproduces the earlier networks bit for bit.
+//!
 //! # Speed
 //!
 //! The forward and backward passes ([`net`]) are ndarray matrix products
@@ -57,7 +74,7 @@ use linfa::traits::{Fit, PredictInplace, Transformer};
 use linfa::{Dataset, ParamGuard};
 use linfa_preprocessing::linear_scaling::LinearScaler;
 use ndarray::{s, Array1, Array2, ArrayBase, ArrayView2, Axis, Data, Ix1, Ix2};
-use net::{sigmoid, Adam, Net, Stepper, Workspace};
+use net::{sigmoid, Adam, FakeQuant, Net, Stepper, Workspace};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -87,6 +104,7 @@ pub struct MlpValidParams {
     seed: u64,
     max_seconds: Option<f64>,
     progress: bool,
+    qat_epochs: usize,
 }
 
 impl MlpValidParams {
@@ -130,6 +148,10 @@ impl MlpValidParams {
     pub fn seed(&self) -> u64 {
         self.seed
     }
+    /// Quantisation-aware epochs at the end of training (0: none).
+    pub fn qat_epochs(&self) -> usize {
+        self.qat_epochs
+    }
 }
 
 /// The unchecked hyper-parameters; [`ParamGuard::check`] validates them.
@@ -158,6 +180,7 @@ impl Default for MlpParams {
             seed: 1,
             max_seconds: None,
             progress: false,
+            qat_epochs: 0,
         })
     }
 }
@@ -228,6 +251,14 @@ impl MlpParams {
         self.0.progress = v;
         self
     }
+    /// Quantisation-aware epochs (module docs, *Quantisation-aware
+    /// training*): the last `v` of `epochs`, or `v` more after early
+    /// stopping would have ended the float phase. 0 (the default) trains
+    /// in float only.
+    pub fn qat_epochs(mut self, v: usize) -> Self {
+        self.0.qat_epochs = v;
+        self
+    }
 }
 
 /// A hyper-parameter out of its domain.
@@ -277,6 +308,12 @@ impl ParamGuard for MlpParams {
         }
         if p.epochs == 0 {
             return err("epochs must be at least 1".into());
+        }
+        if p.qat_epochs > p.epochs {
+            return err(format!(
+                "quantisation-aware epochs ({}) cannot exceed the epochs ({})",
+                p.qat_epochs, p.epochs
+            ));
         }
         if p.patience == 0 {
             return err("patience must be at least 1".into());
@@ -417,6 +454,8 @@ pub struct MlpRegressor {
     pub split: (usize, usize),
     /// The dataset rows of the validation split (the rest trained).
     pub validation_rows: Vec<usize>,
+    /// The first quantisation-aware epoch, if any.
+    pub qat_from: Option<usize>,
 }
 
 impl MlpRegressor {
@@ -464,6 +503,48 @@ impl<D: Data<Elem = f32>> PredictInplace<ArrayBase<D, Ix2>, Array1<f32>> for Mlp
     fn default_target(&self, x: &ArrayBase<D, Ix2>) -> Array1<f32> {
         Array1::zeros(x.nrows())
     }
+}
+
+/// Training rows the quantisation-aware epochs calibrate activation ranges
+/// on (the first ones of the shuffled training split; the quantiser draws
+/// [`CALIBRATION_SAMPLES`] of its own).
+pub const QAT_CALIBRATION: usize = 1000;
+
+/// Factor on the step size when the quantisation-aware epochs begin.
+pub const QAT_LR_FACTOR: f32 = 0.5;
+
+/// Minibatches between two re-calibrations of the activation ranges in the
+/// quantisation-aware epochs.
+pub const QAT_RANGE_EVERY: usize = 64;
+
+/// Per-feature `(offset, scale)` mapping the records' range onto
+/// `[−1, 1]` (`z = (x − offset)·scale`); a constant feature maps to 0.
+fn min_max_scaling(x: ArrayView2<'_, f32>) -> (Array1<f32>, Array1<f32>) {
+    let d = x.ncols();
+    let (mut o, mut sc) = (Array1::zeros(d), Array1::ones(d));
+    for (j, col) in x.columns().into_iter().enumerate() {
+        let (lo, hi) = col
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        if lo.is_finite() && hi.is_finite() {
+            o[j] = 0.5 * (lo + hi);
+            if hi > lo {
+                sc[j] = 2.0 / (hi - lo);
+            }
+        }
+    }
+    (o, sc)
+}
+
+/// The fake quantisation of each hidden layer's output, from the float
+/// net's activation ranges over `calib`, as the quantiser chooses them.
+fn qat_ranges(net: &Net, calib: ArrayView2<'_, f32>, ws: &mut Workspace) -> Vec<FakeQuant> {
+    net.activation_ranges(calib, ws)
+        .into_iter()
+        .map(|(lo, hi)| FakeQuant::covering(lo, hi))
+        .collect()
 }
 
 /// Rows evaluated per parallel work item in prediction.
@@ -559,8 +640,24 @@ impl Fit<Array2<f32>, Array1<f32>, TrainError> for MlpValidParams {
         let scaler = LinearScaler::standard()
             .fit(&train)
             .map_err(|e| TrainError::Preprocessing(e.to_string()))?;
-        let train: Dataset<f32, f32, Ix1> = scaler.transform(train);
-        let valid: Dataset<f32, f32, Ix1> = scaler.transform(valid);
+        let (input_offset, input_scale, train, valid) = if p.qat_epochs > 0 {
+            // Min–max to [−1, 1]: the int8 input has one scale for all
+            // features, which then resolves each of them equally.
+            let (o, sc) = min_max_scaling(train.records().view());
+            let apply = |d: &Dataset<f32, f32, Ix1>| {
+                let x =
+                    (d.records() - &o.view().insert_axis(Axis(0))) * sc.view().insert_axis(Axis(0));
+                Dataset::new(x, d.targets().to_owned())
+            };
+            let (t, v) = (apply(&train), apply(&valid));
+            (o, sc, t, v)
+        } else {
+            let o = scaler.offsets().clone();
+            let sc = scaler.scales().clone();
+            let t: Dataset<f32, f32, Ix1> = scaler.transform(train);
+            let v: Dataset<f32, f32, Ix1> = scaler.transform(valid);
+            (o, sc, t, v)
+        };
         let c_max = train
             .targets()
             .iter()
@@ -597,20 +694,71 @@ impl Fit<Array2<f32>, Array1<f32>, TrainError> for MlpValidParams {
         let mut best = (first_val, 0usize, net.clone());
         let mut lr = p.learning_rate;
         let mut since_best = 0usize;
-        for epoch in 1..=p.epochs {
+        // Quantisation-aware training: the calibration rows, the input's
+        // fake quantisation (the scaler is fixed, so it is too), the
+        // fake-quantised net and validation records, and the epoch it began.
+        let calib = x_train.slice(s![..n_train.min(QAT_CALIBRATION), ..]);
+        let input_quant = {
+            let (lo, hi) = calib
+                .iter()
+                .fold((0.0f32, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            FakeQuant::covering(lo, hi)
+        };
+        let mut qws = Workspace::default();
+        let mut qnet = net.clone();
+        let mut x_valid_q = Array2::<f32>::zeros((0, dim));
+        let mut qat_from: Option<usize> = None;
+        let mut float_stopped = false;
+        let mut last_epoch = p.epochs;
+        let mut epoch = 0usize;
+        while epoch < last_epoch {
+            epoch += 1;
+            if p.qat_epochs > 0
+                && qat_from.is_none()
+                && (float_stopped || epoch + p.qat_epochs > p.epochs)
+            {
+                qat_from = Some(epoch);
+                last_epoch = epoch + p.qat_epochs - 1;
+                x_valid_q = x_valid.mapv(|v| input_quant.apply(v, false));
+                // Keep the best quantisation-aware net, not a float one.
+                best.0 = f64::INFINITY;
+                since_best = 0;
+                lr *= QAT_LR_FACTOR;
+            }
+            let qat = qat_from.is_some();
             order.shuffle(&mut rng);
             let mut sse = 0.0f64;
-            for idx in order.chunks(batch) {
+            for (step, idx) in order.chunks(batch).enumerate() {
                 let m = idx.len();
                 for (r, &i) in idx.iter().enumerate() {
                     xb.row_mut(r).assign(&x_train.row(i));
                     tb[r] = t_train[i];
                 }
-                sse += stepper.gradient(&net, xb.slice(s![..m, ..]), tb.slice(s![..m]));
+                if qat {
+                    if step % QAT_RANGE_EVERY == 0 {
+                        let ranges = qat_ranges(&net, calib, &mut qws);
+                        qnet.act_quant = ranges;
+                    }
+                    let aq = std::mem::take(&mut qnet.act_quant);
+                    net.fake_quantise_into(&mut qnet, &aq);
+                    xb.slice_mut(s![..m, ..])
+                        .mapv_inplace(|v| input_quant.apply(v, false));
+                    // Straight-through: the rounded net's gradient updates
+                    // the float weights.
+                    sse += stepper.gradient(&qnet, xb.slice(s![..m, ..]), tb.slice(s![..m]));
+                } else {
+                    sse += stepper.gradient(&net, xb.slice(s![..m, ..]), tb.slice(s![..m]));
+                }
                 adam.step(&mut net, stepper.grads(), lr);
             }
             let train_loss = sse / n_train as f64;
-            let val_loss = mse(&net, x_valid.view(), &t_valid);
+            let val_loss = if qat {
+                let ranges = qat_ranges(&net, calib, &mut qws);
+                net.fake_quantise_into(&mut qnet, &ranges);
+                mse(&qnet, x_valid_q.view(), &t_valid)
+            } else {
+                mse(&net, x_valid.view(), &t_valid)
+            };
             if !(train_loss.is_finite() && val_loss.is_finite()) {
                 pb.abandon();
                 return Err(TrainError::Diverged(epoch));
@@ -632,10 +780,18 @@ impl Fit<Array2<f32>, Array1<f32>, TrainError> for MlpValidParams {
             }
             pb.set_position(epoch as u64);
             pb.set_message(format!(
-                "train {train_loss:.3e} val {val_loss:.3e} best {:.3e} @{} lr {lr:.1e}",
-                best.0, best.1
+                "{}train {train_loss:.3e} val {val_loss:.3e} best {:.3e} @{} lr {lr:.1e}",
+                if qat { "qat " } else { "" },
+                best.0,
+                best.1
             ));
             if since_best >= p.patience {
+                if p.qat_epochs > 0 && !qat {
+                    // Early stopping ends the float phase, not training.
+                    float_stopped = true;
+                    best.0 = f64::INFINITY;
+                    continue;
+                }
                 break;
             }
             if p.max_seconds
@@ -647,8 +803,8 @@ impl Fit<Array2<f32>, Array1<f32>, TrainError> for MlpValidParams {
         pb.finish_and_clear();
         let (_, best_epoch, net) = best;
         let mut model = MlpRegressor {
-            input_offset: scaler.offsets().clone(),
-            input_scale: scaler.scales().clone(),
+            input_offset,
+            input_scale,
             net,
             cost_offset,
             cost_scale,
@@ -662,6 +818,7 @@ impl Fit<Array2<f32>, Array1<f32>, TrainError> for MlpValidParams {
             },
             split: (n_train, x_valid.nrows()),
             validation_rows,
+            qat_from,
         };
         // Validation quality in cost units, on the scaled records.
         let s_valid = predict_sigmoid(&model.net, x_valid.view());
@@ -738,6 +895,8 @@ pub struct TrainOptions {
     pub curve: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
+    /// Quantisation-aware epochs at the end (0: none; see [`MlpParams::qat_epochs`]).
+    pub qat_epochs: usize,
 }
 
 impl Default for TrainOptions {
@@ -758,6 +917,7 @@ impl Default for TrainOptions {
             max_seconds: None,
             curve: None,
             progress: true,
+            qat_epochs: p.qat_epochs,
         }
     }
 }
@@ -776,6 +936,7 @@ impl TrainOptions {
             .validation_fraction(self.validation_fraction)
             .max_seconds(self.max_seconds)
             .progress(self.progress)
+            .qat_epochs(self.qat_epochs)
     }
 
     /// The file name of `out` without its extension (`dubins` for `dubins.l4w`).
@@ -832,6 +993,8 @@ pub struct TrainSummary {
     pub epochs: usize,
     /// Epoch of the kept weights.
     pub best_epoch: usize,
+    /// The first quantisation-aware epoch (`None`: float training only).
+    pub qat_from_epoch: Option<usize>,
     /// Best validation MSE (sigmoid units).
     pub best_val_loss: f64,
     /// Wall time from the start of fitting to the best epoch, in s.
@@ -1005,6 +1168,7 @@ pub fn train_dataset<S: Labeled>(
         parameters: model.net.parameters(),
         epochs: model.history.len() - 1,
         best_epoch: model.best_epoch,
+        qat_from_epoch: model.qat_from,
         best_val_loss: best.val_loss,
         seconds_to_best: best.wall_s,
         seconds_total: model.history.last().map_or(0.0, |r| r.wall_s),

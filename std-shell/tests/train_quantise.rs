@@ -48,6 +48,42 @@ fn tiny(name: &str, kind: FeatureKind) -> (TrainOptions, l4kde::train::TrainSumm
 }
 
 #[test]
+fn quantisation_aware_epochs_run_last_and_keep_a_valid_network() {
+    let data = dir().join("qat.csv");
+    table(2000, 4).save(&data).unwrap();
+    let opts = TrainOptions {
+        data: vec![data],
+        out: dir().join("qat.l4w"),
+        hidden: 8,
+        epochs: 4,
+        qat_epochs: 2,
+        progress: false,
+        ..TrainOptions::default()
+    };
+    let s = train_file(&opts).unwrap();
+    assert_eq!(s.qat_from_epoch, Some(3));
+    assert!(
+        s.best_epoch >= 3,
+        "the kept net is a quantisation-aware one"
+    );
+    let bytes = std::fs::read(&opts.out).unwrap();
+    let mlp = Mlp::parse(&bytes, "dubins").unwrap();
+    assert_eq!(verify(&mlp, &std::fs::read(&s.golden).unwrap()), Ok(64));
+    let float = TrainOptions {
+        qat_epochs: 0,
+        out: dir().join("qat_off.l4w"),
+        ..opts.clone()
+    };
+    assert_eq!(train_file(&float).unwrap().qat_from_epoch, None);
+    let too_many = TrainOptions {
+        qat_epochs: 5,
+        ..opts
+    };
+    let e = train_file(&too_many).unwrap_err().to_string();
+    assert!(e.contains("quantisation-aware epochs"), "{e}");
+}
+
+#[test]
 fn training_writes_weights_whose_golden_vectors_core_reproduces() {
     for kind in [FeatureKind::Raw, FeatureKind::Canonical] {
         let name = format!("tiny_{}", kind.name());

@@ -14,6 +14,18 @@
 //! nothing. A batch is split into a fixed number of *shards* whose gradients
 //! are computed in parallel (`rayon::join`) and summed in a fixed order:
 //! the result depends on the shard count, never on the thread count.
+//!
+//! # Quantisation-aware training
+//!
+//! A net whose [`Net::act_quant`] is not empty *fake-quantises* every hidden
+//! layer's output in the forward pass: `y ↦ s·(clamp(round(y/s) + zp, lo,
+//! 127) − zp)` with the int8 scale `s` and zero point `zp` the quantiser
+//! ([`crate::quantise`]) would choose, `lo = zp` after a ReLU (the kernel's
+//! fused clamp) and −128 otherwise. [`Net::fake_quantised`] rounds the
+//! weights the way the quantiser does (symmetric per output channel,
+//! `s_w = max|w|/127`). Gradients are straight-through: the backward pass
+//! treats both roundings as the identity, so the gradient computed with
+//! the rounded net is applied to the float weights.
 
 use ndarray::linalg::general_mat_mul;
 use ndarray::{s, Array1, Array2, ArrayView1, ArrayView2, Axis, Zip};
@@ -33,11 +45,45 @@ pub struct Dense {
     pub b: Array1<f32>,
 }
 
+/// The affine int8 quantisation of one tensor, simulated in `f32`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FakeQuant {
+    /// Real value of one integer step (> 0).
+    pub scale: f32,
+    /// The integer that represents real 0, in [−128, 127].
+    pub zero_point: i32,
+}
+
+impl FakeQuant {
+    /// The quantisation covering `[lo, hi]` as the quantiser chooses it
+    /// ([`crate::quantise::choose_quant`]).
+    pub fn covering(lo: f32, hi: f32) -> FakeQuant {
+        let q = crate::quantise::choose_quant(lo, hi);
+        FakeQuant {
+            scale: q.scale,
+            zero_point: q.zero_point,
+        }
+    }
+
+    /// `v` rounded to the nearest representable value and clamped to the
+    /// int8 range, whose lower end is real 0 when `relu`.
+    #[inline]
+    pub fn apply(self, v: f32, relu: bool) -> f32 {
+        let zp = self.zero_point as f32;
+        let lo = if relu { zp } else { -128.0 };
+        let q = ((v / self.scale).round() + zp).clamp(lo, 127.0);
+        (q - zp) * self.scale
+    }
+}
+
 /// A stack of dense layers, ReLU after all but the last.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Net {
     /// First to last; the last has one output.
     pub layers: Vec<Dense>,
+    /// Fake quantisation of each hidden layer's output (one per layer but
+    /// the last), or empty for a plain float net (see the module docs).
+    pub act_quant: Vec<FakeQuant>,
 }
 
 /// A standard normal sample by Box–Muller.
@@ -64,7 +110,54 @@ impl Net {
                 }
             })
             .collect();
-        Net { layers }
+        Net {
+            layers,
+            act_quant: Vec::new(),
+        }
+    }
+
+    /// A copy whose weights are rounded as the int8 quantiser rounds them:
+    /// per output channel (a column of `w`), `s_w = max|w| / 127` and
+    /// `w ↦ s_w · clamp(round(w / s_w), −127, 127)`. Biases are kept (the
+    /// quantiser stores them as `i32`, a negligible rounding).
+    pub fn fake_quantised(&self, act_quant: Vec<FakeQuant>) -> Net {
+        let mut out = self.clone();
+        self.fake_quantise_into(&mut out, &act_quant);
+        out
+    }
+
+    /// [`Net::fake_quantised`] into `out`, a net of the same shapes (a
+    /// clone of this one), without allocating.
+    pub fn fake_quantise_into(&self, out: &mut Net, act_quant: &[FakeQuant]) {
+        out.act_quant.clear();
+        out.act_quant.extend_from_slice(act_quant);
+        for (l, o) in self.layers.iter().zip(&mut out.layers) {
+            o.b.assign(&l.b);
+            for (col, mut ocol) in l.w.columns().into_iter().zip(o.w.columns_mut()) {
+                let max = col.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+                let s = if max > 0.0 { max / 127.0 } else { 1.0 };
+                Zip::from(&mut ocol)
+                    .and(&col)
+                    .for_each(|q, &v| *q = (v / s).round().clamp(-127.0, 127.0) * s);
+            }
+        }
+    }
+
+    /// The `(min, max)` of every hidden layer's output over the rows of `x`
+    /// (a forward pass of this net, fake-quantised or not).
+    pub fn activation_ranges(&self, x: ArrayView2<'_, f32>, ws: &mut Workspace) -> Vec<(f32, f32)> {
+        let n = x.nrows();
+        ws.ensure(self, n);
+        self.forward(x, ws);
+        let hidden = self.layers.len().saturating_sub(1);
+        ws.acts[..hidden]
+            .iter()
+            .map(|a| {
+                a.slice(s![..n, ..])
+                    .iter()
+                    .fold((0.0f32, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+            })
+            .collect()
     }
 
     /// Number of inputs.
@@ -102,22 +195,28 @@ impl Net {
             let relu = l != last;
             let k = layer.b.len();
             let bias = layer.b.as_slice().unwrap_or(&[]);
+            let fq = self.act_quant.get(l).copied().filter(|_| relu);
+            let act = |v: f32| {
+                let v = if relu && v < 0.0 { 0.0 } else { v };
+                match fq {
+                    Some(q) => q.apply(v, relu),
+                    None => v,
+                }
+            };
             match out.as_slice_mut() {
                 // The row prefix of a row-major buffer is contiguous.
                 Some(flat) if bias.len() == k => {
                     for row in flat.chunks_exact_mut(k) {
                         for (y, &b) in row.iter_mut().zip(bias) {
-                            let v = *y + b;
-                            *y = if relu && v < 0.0 { 0.0 } else { v };
+                            *y = act(*y + b);
                         }
                     }
                 }
                 _ => {
                     for mut row in out.rows_mut() {
-                        Zip::from(&mut row).and(&layer.b).for_each(|y, &b| {
-                            let v = *y + b;
-                            *y = if relu && v < 0.0 { 0.0 } else { v };
-                        });
+                        Zip::from(&mut row)
+                            .and(&layer.b)
+                            .for_each(|y, &b| *y = act(*y + b));
                     }
                 }
             }
@@ -457,6 +556,73 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn fake_quantisation_rounds_as_the_int8_kernel_does() {
+        let q = FakeQuant::covering(-1.0, 1.55);
+        assert_eq!((q.scale, q.zero_point), (2.55 / 255.0, -28));
+        // Real 0 is exact; a ReLU's output never goes below it.
+        assert_eq!(q.apply(0.0, false), 0.0);
+        assert_eq!(q.apply(-0.5, true), 0.0);
+        assert!((q.apply(-0.5, false) + 0.5).abs() <= q.scale / 2.0);
+        // Clamped to the int8 range at both ends.
+        assert!((q.apply(9.0, false) - 155.0 * q.scale).abs() < 1e-6);
+        assert!((q.apply(-9.0, false) + 100.0 * q.scale).abs() < 1e-6);
+        // Every output is an integer number of steps.
+        for k in -200..200 {
+            let v = q.apply(k as f32 * 0.0137, false) / q.scale;
+            assert!((v - v.round()).abs() < 1e-3, "{v}");
+        }
+    }
+
+    #[test]
+    fn fake_quantised_weights_are_per_channel_int8() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        let net = Net::he(3, 6, 2, &mut rng);
+        let q = net.fake_quantised(Vec::new());
+        assert_ne!(q, net);
+        for (l, ql) in net.layers.iter().zip(&q.layers) {
+            assert_eq!(l.b, ql.b);
+            for (col, qcol) in l.w.columns().into_iter().zip(ql.w.columns()) {
+                let max = col.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+                let s = max / 127.0;
+                for (&w, &qw) in col.iter().zip(qcol) {
+                    assert!((w - qw).abs() <= s / 2.0 + 1e-7, "{w} vs {qw}");
+                    let k = qw / s;
+                    assert!((k - k.round()).abs() < 1e-3 && k.abs() <= 127.001);
+                }
+            }
+        }
+        // Quantising twice changes nothing more.
+        let qq = q.fake_quantised(Vec::new());
+        for (a, b) in q.layers.iter().zip(&qq.layers) {
+            for (x, y) in a.w.iter().zip(&b.w) {
+                assert!((x - y).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn fake_quantised_activations_change_the_forward_pass_only_by_rounding() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(6);
+        let net = Net::he(2, 8, 2, &mut rng);
+        let x = Array2::from_shape_fn((50, 2), |(i, j)| ((i * 3 + j) as f32 * 0.21).sin());
+        let mut ws = Workspace::default();
+        let ranges: Vec<FakeQuant> = net
+            .activation_ranges(x.view(), &mut ws)
+            .into_iter()
+            .map(|(lo, hi)| FakeQuant::covering(lo, hi))
+            .collect();
+        assert_eq!(ranges.len(), 2);
+        let q = net.fake_quantised(ranges);
+        let a = net.logits(x.view(), &mut ws);
+        let b = q.logits(x.view(), &mut ws);
+        let worst = a
+            .iter()
+            .zip(&b)
+            .fold(0.0f32, |m, (u, v)| m.max((u - v).abs()));
+        assert!(worst > 0.0 && worst < 0.1, "{worst}");
     }
 
     #[test]
