@@ -584,19 +584,37 @@ fn pendulum_time_lower_bound_is_below_every_planned_duration() {
             DoublePendulum::default_propagation(),
         )
         .unwrap();
-        let mut slots = vec![Node::EMPTY; 600];
-        let mut tree = Tree::new(&mut slots);
-        let report = Rrt::default().solve(
-            &problem,
-            &mut tree,
-            &mut EuclideanScan::default(),
-            &mut Rng::seed(4),
-            &mut IterationLimit(2_000),
-        );
-        assert!(tree.len() > 300, "{report:?}");
-        let tightest = check_lower_bound(&p, &tree);
-        println!("pendulum {model:?}: tightest time / bound = {tightest}");
-        assert!(tightest < 4.0, "the bound is not vacuous: {tightest}");
+        // Seeded RRT runs and AO-RRT runs, whose trees rewire toward
+        // cheaper costs-to-come.
+        for seed in 1..=4u64 {
+            for ao in [false, true] {
+                let mut slots = vec![Node::EMPTY; 600];
+                let mut tree = Tree::new(&mut slots);
+                let report = if ao {
+                    AoRrt::default().solve(
+                        &problem,
+                        &mut tree,
+                        &mut EuclideanScan::default(),
+                        &mut Rng::seed(seed),
+                        &mut IterationLimit(2_000),
+                    )
+                } else {
+                    Rrt::default().solve(
+                        &problem,
+                        &mut tree,
+                        &mut EuclideanScan::default(),
+                        &mut Rng::seed(seed),
+                        &mut IterationLimit(2_000),
+                    )
+                };
+                assert!(tree.len() > 100, "{report:?}");
+                let tightest = check_lower_bound(&p, &tree);
+                println!(
+                    "pendulum {model:?} seed {seed} ao {ao}: tightest time / bound = {tightest}"
+                );
+                assert!(tightest < 2.0, "the bound is not vacuous: {tightest}");
+            }
+        }
     }
 }
 

@@ -335,3 +335,57 @@ fn planner_labels_are_upper_bounds_and_deterministic() {
         "{q:?}"
     );
 }
+
+/// The pendulum's state-to-state lower bound never exceeds a label: the
+/// lattice-search labels (`--labels planner`, over several torque bounds)
+/// and the tree labels (`--labels tree`) are durations of real motions.
+#[test]
+fn pendulum_bound_never_exceeds_a_planner_label() {
+    use l4kde_core::system::pendulum::DoublePendulum;
+    use l4kde_core::system::System;
+    let check = |table: &Table, what: &str| {
+        let w = DoublePendulum::columns().len();
+        let mut tightest = f32::INFINITY;
+        for i in 0..table.rows() {
+            let r = table.row(i);
+            let (sys, a, b) = DoublePendulum::from_row(&r[..w]).unwrap();
+            let lb = sys.time_lower_bound(&a, &b);
+            assert!(
+                lb <= r[w] * (1.0 + 1e-5),
+                "{what} row {i}: bound {lb} > label {}: {a:?} → {b:?}",
+                r[w]
+            );
+            if lb > 0.0 {
+                tightest = tightest.min(r[w] / lb);
+            }
+        }
+        eprintln!(
+            "{what}: {} rows, tightest label / bound {tightest}",
+            table.rows()
+        );
+        assert!(table.rows() >= 400 && tightest < 1.5, "{what}: {tightest}");
+    };
+    let sopts = planner_labels::SearchLabelOptions {
+        roots: 2,
+        per_root: 250,
+        max_cost: 0.8,
+        ..Default::default()
+    };
+    let search = planner_labels::search_labels(
+        &sopts,
+        |_, rng| planner_labels::pendulum_search_problem(&[4.0, 10.0], &[2.0, 5.0], rng),
+        &indicatif::ProgressBar::hidden(),
+    )
+    .unwrap();
+    check(&search, "search labels");
+    let out = temp("pendulum_tree.csv");
+    let opts = DatasetOptions {
+        system: "double-pendulum".into(),
+        samples: 3000,
+        out: out.clone(),
+        labels: Some(dataset::LabelSource::Tree),
+        ..DatasetOptions::default()
+    };
+    dataset::generate(&opts, false).unwrap();
+    check(&load(&out).unwrap(), "tree labels");
+}

@@ -94,10 +94,50 @@
 //! ## Goal and bounds
 //!
 //! [`PendulumGoal`]: the tip reaches an altitude, `tip_y ≥ tip_height`
-//! (the paper's red line). [`System::time_lower_bound`] is
-//! `max_i max(|θ_i(b) − θ_i(a)|_circle / ω_max, |ω_i(b) − ω_i(a)| / α_i)`:
-//! no admissible motion turns faster than `ω_max` or accelerates faster
-//! than `α_i`.
+//! (the paper's red line).
+//!
+//! ## Time between two states: each joint a double integrator
+//!
+//! [`System::time_lower_bound`] is the largest over the two joints of the
+//! least time a *double integrator* with the joint's limits needs, taken
+//! over the turns the joint may make (the angle is only known modulo 2π).
+//!
+//! **Claim.** Along any valid motion of duration `T` from `a` to `b`, each
+//! joint's unwrapped angle `θ(t)` and rate `ω(t) = θ̇` satisfy `|ω| ≤ w =
+//! ω_max` (validity keeps the rates in the box for the whole motion, see
+//! *Validity*) and `|ω̇| ≤ α_i` (inside the box, [`DoublePendulum::acceleration_bound`]).
+//! The angle changes by `d = Δ + 2πk` for some integer `k`, where `Δ` is
+//! the wrapped difference `θ(b) − θ(a)`. Then `T ≥ τ(d, ω(a), ω(b))`, the
+//! minimum time of `ẍ = u`, `|u| ≤ α`, `|ẋ| ≤ w` from `(0, v0)` to `(d, v1)`:
+//!
+//! * Let `t0 = |v1 − v0| / α` and `d0 = (v0 + v1) t0 / 2`, the time and
+//!   displacement of the straight change of rate. Every motion has
+//!   `T ≥ t0`.
+//! * Suppose `d ≥ d0` (otherwise mirror: negate `d`, `v0`, `v1`). The rate
+//!   is at most `v0 + αt` (it started at `v0`), at most `v1 + α(T − t)` (it
+//!   must come down to `v1`) and at most `w`, so `d = ∫ ω ≤ D(T) = ∫₀ᵀ
+//!   min(v0 + αt, v1 + α(T − t), w) dt`. For `T ≥ t0` the integrand is a
+//!   tent whose peak `p(T) = (v0 + v1 + αT)/2` is cut at `w`, and `D′(T) =
+//!   min(p(T), w)`, which is nondecreasing: `D` is convex on `[t0, ∞)`,
+//!   starts at `D(t0) = d0 ≤ d` and grows at rate `w > 0` in the end. So
+//!   the least `T ≥ t0` with `D(T) ≥ d` is the larger root of `D(T) = d`:
+//!   with the peak `v_p = √((2αd + v0² + v1²)/2)`, `τ = (2 v_p − v0 − v1)/α`
+//!   when `v_p ≤ w`, else the profile cruises at `w`:
+//!   `τ = (2w − v0 − v1)/α + (d − (2w² − v0² − v1²)/(2α)) / w`.
+//! * `τ` grows with `|d − d0|` on either side of `d0` (it may jump just
+//!   beyond `d0`: going forward while the rate starts and ends negative
+//!   means reversing twice), so its least value over the turns `k` is at
+//!   one of the candidates `Δ + 2πk` nearest `d0` on either side, which the
+//!   bound evaluates (three of them). Within a relative 10⁻⁴ of `d0`, where
+//!   rounding could misplace `d`, the bound is just `t0`.
+//!
+//! The bound is the larger of `0.99 · max_i min_k τ` (the factor covers
+//! float rounding and the RK4 integrator, whose discrete steps are not
+//! exactly a continuous double integrator) and the cruder
+//! `max_i max(|Δ_i| / ω_max, |ω_i(b) − ω_i(a)| / α_i)`, which `τ` already
+//! dominates before the factor (`|d| ≤ wT` and `T ≥ t0`). The box form
+//! ([`System::time_lower_bound_box`]) uses the cruder form at the box's
+//! gaps, which never exceeds the cruder form of a state in the box.
 //!
 //! ## Time to the goal: an energy argument
 //!
@@ -252,6 +292,53 @@ const GOAL_BOUND_SAFETY: f32 = 0.99;
 
 /// Relative safety margin on the derived bounds, covering float rounding.
 const MARGIN: f32 = 1.0 + 1e-4;
+
+/// Safety factor on the double-integrator state-to-state bound (float
+/// rounding, the RK4 integrator; module docs, *Time between two states*).
+const JOINT_BOUND_SAFETY: f32 = 0.99;
+
+/// `τ(d, v0, v1)`: the least time of `ẍ = u`, `|u| ≤ a`, `|ẋ| ≤ w` from
+/// `(0, v0)` to `(d, v1)` (module docs, *Time between two states*).
+fn joint_time(d: f32, v0: f32, v1: f32, a: f32, w: f32) -> f32 {
+    let t0 = (v1 - v0).abs() / a;
+    let d0 = 0.5 * (v0 + v1) * t0;
+    // At `d = d0` the least time is `t0`, but just above it (when the rate
+    // is negative throughout) it jumps: near `d0`, where rounding could put
+    // `d` on the wrong side, answer `t0`, which is always a bound.
+    if (d - d0).abs() <= 1e-4 * (1.0 + d0.abs()) {
+        return t0;
+    }
+    // Mirror so that the displacement is at least the straight change's.
+    let (d, v0, v1) = if d >= d0 { (d, v0, v1) } else { (-d, -v0, -v1) };
+    let peak2 = (0.5 * (2.0 * a * d + v0 * v0 + v1 * v1)).max(0.0);
+    let vp = libm::sqrtf(peak2);
+    let t = if vp <= w {
+        (2.0 * vp - v0 - v1) / a
+    } else {
+        (2.0 * w - v0 - v1) / a + (d - (2.0 * w * w - v0 * v0 - v1 * v1) / (2.0 * a)) / w
+    };
+    t.max(t0)
+}
+
+/// The least [`joint_time`] over the turns `d = delta + 2πk`: at one of the
+/// three candidates nearest the straight change's displacement.
+fn joint_time_over_turns(delta: f32, v0: f32, v1: f32, a: f32, w: f32) -> f32 {
+    const TAU: f32 = 2.0 * PI;
+    let d0 = 0.5 * (v0 + v1) * (v1 - v0).abs() / a;
+    let k = libm::floorf((d0 - delta) / TAU);
+    if !k.is_finite() {
+        return 0.0;
+    }
+    let lo = delta + k * TAU;
+    let t = joint_time(lo, v0, v1, a, w)
+        .min(joint_time(lo + TAU, v0, v1, a, w))
+        .min(joint_time(lo - TAU, v0, v1, a, w));
+    if t.is_finite() {
+        t
+    } else {
+        0.0
+    }
+}
 
 /// The double pendulum (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -720,18 +807,30 @@ impl System for DoublePendulum {
         [cos(x[0]), sin(x[0]), cos(x[2]), sin(x[2])]
     }
 
+    /// The double-integrator bound of the module docs (*Time between two
+    /// states*).
     fn time_lower_bound(&self, a: &[f32; 4], b: &[f32; 4]) -> f32 {
         let w = self.params.velocity_max;
-        let t_angle = angle_diff(b[0], a[0])
-            .abs()
-            .max(angle_diff(b[2], a[2]).abs())
-            / w;
+        let d1 = angle_diff(b[0], a[0]);
+        let d2 = angle_diff(b[2], a[2]);
+        let t_angle = d1.abs().max(d2.abs()) / w;
         let t_rate = ((b[1] - a[1]).abs() / self.accel[0]).max((b[3] - a[3]).abs() / self.accel[1]);
-        t_angle.max(t_rate)
+        let crude = t_angle.max(t_rate);
+        let tau = joint_time_over_turns(d1, a[1], b[1], self.accel[0], w)
+            .max(joint_time_over_turns(d2, a[3], b[3], self.accel[1], w));
+        let t = crude.max(JOINT_BOUND_SAFETY * tau);
+        if t.is_nan() {
+            0.0
+        } else {
+            t
+        }
     }
 
-    /// The bound of [`System::time_lower_bound`] at the smallest angle and
-    /// rate gaps between `b` and the box, less a relative 2⁻¹⁸.
+    /// The crude form of [`System::time_lower_bound`] (angle gap over
+    /// `ω_max`, rate gap over `α_i`) at the smallest angle and rate gaps
+    /// between `b` and the box, less a relative 2⁻¹⁸. It never exceeds
+    /// the crude form of a state in the box, which the double-integrator
+    /// bound never goes below.
     fn time_lower_bound_box(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4]) -> f32 {
         let w = self.params.velocity_max;
         let t_angle = angle_gap(lo[0], hi[0], b[0]).max(angle_gap(lo[2], hi[2], b[2])) / w;
@@ -873,5 +972,108 @@ mod tests {
                 assert!(x[1].abs() <= 8.0 && x[3].abs() <= 8.0);
             }
         }
+    }
+
+    /// Random motions of a double integrator (piecewise-constant
+    /// accelerations in `[−a, a]`, the rate held in `[−w, w]`, integrated
+    /// exactly) never beat [`joint_time`]; the bang–bang profiles it
+    /// describes reach it.
+    #[test]
+    fn joint_time_is_a_double_integrators_least_time() {
+        let mut rng = Rng::seed(41);
+        let (a, w) = (3.0f32, 2.0f32);
+        let mut tightest = f32::INFINITY;
+        for _ in 0..20_000 {
+            let v0 = rng.range(-w, w);
+            let (mut x, mut v, mut t) = (0.0f64, f64::from(v0), 0.0f64);
+            let pieces = 1 + rng.below(6);
+            for _ in 0..pieces {
+                let u = f64::from(rng.range(-a, a)) * if rng.chance(0.5) { 1.0 } else { 0.2 };
+                let dt = f64::from(rng.range(0.0, 1.5));
+                // Integrate exactly up to the rate bound, then cruise.
+                let v_end = (v + u * dt).clamp(-f64::from(w), f64::from(w));
+                let t_acc = if u == 0.0 {
+                    0.0
+                } else {
+                    ((v_end - v) / u).clamp(0.0, dt)
+                };
+                x += v * t_acc + 0.5 * u * t_acc * t_acc + v_end * (dt - t_acc);
+                v = v_end;
+                t += dt;
+            }
+            let tau = joint_time(x as f32, v0, v as f32, a, w);
+            assert!(
+                tau <= t as f32 * (1.0 + 1e-4) + 1e-5,
+                "τ {tau} > T {t} for d {x}, v0 {v0}, v1 {v}"
+            );
+            if t > 0.1 {
+                tightest = tightest.min(t as f32 / tau);
+            }
+        }
+        assert!(tightest < 1.05, "the bound is nearly reached: {tightest}");
+        // Closed forms: rest to rest over d without the rate cap is
+        // 2·√(d/a); with it, a cruise at w.
+        assert!((joint_time(0.75, 0.0, 0.0, a, w) - 1.0).abs() < 1e-6);
+        let cruise = 2.0 * w / a + (10.0 - w * w / a) / w;
+        assert!((joint_time(10.0, 0.0, 0.0, a, w) - cruise).abs() < 1e-5);
+        // Moving on at full speed costs the distance over the speed.
+        assert!((joint_time(4.0, w, w, a, w) - 2.0).abs() < 1e-6);
+        assert!((joint_time(-4.0, -w, -w, a, w) - 2.0).abs() < 1e-6);
+        // Reversing at full speed to the same angle: decelerate, come back.
+        assert!((joint_time(0.0, w, -w, a, w) - 2.0 * w / a).abs() < 1e-6);
+    }
+
+    #[test]
+    fn state_bound_takes_the_cheapest_turn_and_dominates_the_crude_one() {
+        let p = DoublePendulum::default();
+        let mut rng = Rng::seed(43);
+        let w = p.params.velocity_max;
+        let alpha = p.accel;
+        let mut sum_ratio = 0.0f64;
+        for _ in 0..20_000 {
+            let a = [
+                rng.range(-PI, PI),
+                rng.range(-w, w),
+                rng.range(-PI, PI),
+                rng.range(-w, w),
+            ];
+            let b = [
+                rng.range(-PI, PI),
+                rng.range(-w, w),
+                rng.range(-PI, PI),
+                rng.range(-w, w),
+            ];
+            let lb = p.time_lower_bound(&a, &b);
+            let crude = (angle_diff(b[0], a[0])
+                .abs()
+                .max(angle_diff(b[2], a[2]).abs())
+                / w)
+                .max(((b[1] - a[1]).abs() / alpha[0]).max((b[3] - a[3]).abs() / alpha[1]));
+            assert!(lb >= crude && lb.is_finite());
+            sum_ratio += f64::from(lb / crude.max(1e-6));
+            // The turns: no multiple of 2π added to the angle is cheaper.
+            for k in -3..=3 {
+                let turn = 2.0 * PI * k as f32;
+                let t1 = joint_time(angle_diff(b[0], a[0]) + turn, a[1], b[1], alpha[0], w);
+                let j1 = joint_time_over_turns(angle_diff(b[0], a[0]), a[1], b[1], alpha[0], w);
+                assert!(j1 <= t1 * (1.0 + 1e-5) + 1e-6, "{j1} > {t1} at turn {k}");
+            }
+        }
+        let mean = sum_ratio / 20_000.0;
+        {
+            extern crate std;
+            std::eprintln!("pendulum: mean bound / crude bound {mean:.3}");
+        }
+        assert!(
+            mean > 1.2,
+            "tighter than the crude bound on average: {mean}"
+        );
+        // Non-finite states give a finite, non-negative answer.
+        let nan = p.time_lower_bound(&[f32::NAN, 0.0, 0.0, 0.0], &[0.0; 4]);
+        assert!(nan >= 0.0 && nan.is_finite());
+        assert_eq!(
+            p.time_lower_bound(&[0.3, 1.0, -2.0, 4.0], &[0.3, 1.0, -2.0, 4.0]),
+            0.0
+        );
     }
 }
