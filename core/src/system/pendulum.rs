@@ -135,9 +135,14 @@
 //! float rounding and the RK4 integrator, whose discrete steps are not
 //! exactly a continuous double integrator) and the cruder
 //! `max_i max(|Δ_i| / ω_max, |ω_i(b) − ω_i(a)| / α_i)`, which `τ` already
-//! dominates before the factor (`|d| ≤ wT` and `T ≥ t0`). The box form
-//! ([`System::time_lower_bound_box`]) uses the cruder form at the box's
-//! gaps, which never exceeds the cruder form of a state in the box.
+//! dominates before the factor (`|d| ≤ wT` and `T ≥ t0`).
+//!
+//! The box form ([`System::time_lower_bound_box`]) is the larger of the
+//! cruder form at the box's gaps and a one-sided relaxation of `τ`: going
+//! forward by at least the box's smallest positive displacement `d⁺`, the
+//! rate is at most `v_hi + αt` (the box's fastest start) and at most `v1 +
+//! α(T − t)`, each alone bounding `T`; backward, mirrored (`box_joint_time`).
+//! Both are below the point bound of every state in the box.
 //!
 //! ## Time to the goal: an energy argument
 //!
@@ -318,6 +323,67 @@ fn joint_time(d: f32, v0: f32, v1: f32, a: f32, w: f32) -> f32 {
         (2.0 * w - v0 - v1) / a + (d - (2.0 * w * w - v0 * v0 - v1 * v1) / (2.0 * a)) / w
     };
     t.max(t0)
+}
+
+/// The least `T` with `∫₀ᵀ min(w, v + a s) ds ≥ d` (`d ≥ 0`): a double
+/// integrator starting (or, in reverse, ending) at rate `v` covers `d` no
+/// sooner, whatever happens at the other end. Decreasing in `v`,
+/// increasing in `d`.
+fn one_sided_time(d: f32, v: f32, a: f32, w: f32) -> f32 {
+    let v = v.min(w);
+    let tw = (w - v) / a;
+    let dw = 0.5 * (v + w) * tw;
+    if d >= dw {
+        tw + (d - dw) / w
+    } else {
+        (libm::sqrtf((v * v + 2.0 * a * d).max(0.0)) - v) / a
+    }
+}
+
+/// A lower bound on the least time of one joint from any start with angle
+/// in `[t_lo, t_hi]` and rate in `[v_lo, v_hi]` to angle `tb` and rate
+/// `vb`: the angle must move by a displacement `d` in `[c − h, c + h] +
+/// 2πk` (`c` the circular difference from the interval's centre, `h` its
+/// half-width); when 0 is not among them, by at least the smallest
+/// positive one `d⁺` forward or the largest negative one `d⁻` backward.
+/// Forward, the rate is at most `v_hi + a t` from the start and `vb + a
+/// (T − t)` toward the end, so `T ≥ max(one_sided(d⁺, v_hi),
+/// one_sided(d⁺, vb))`; backward, mirrored. [`joint_time`] of any start
+/// in the box, at any turn, is at least the smaller of the two.
+#[allow(clippy::too_many_arguments)]
+fn box_joint_time(
+    t_lo: f32,
+    t_hi: f32,
+    v_lo: f32,
+    v_hi: f32,
+    tb: f32,
+    vb: f32,
+    a: f32,
+    w: f32,
+) -> f32 {
+    const TAU: f32 = 2.0 * PI;
+    let mid = 0.5 * (t_lo + t_hi);
+    let half = 0.5 * (t_hi - t_lo) + 1e-4;
+    let c = angle_diff(tb, mid);
+    if c.is_nan() || half.is_nan() || c.abs() <= half {
+        return 0.0;
+    }
+    let (d_pos, d_neg) = if c > 0.0 {
+        (c - half, c + half - TAU)
+    } else {
+        (c - half + TAU, c + half)
+    };
+    if !(d_pos > 0.0 && d_neg < 0.0) {
+        return 0.0;
+    }
+    let fwd = one_sided_time(d_pos, v_hi, a, w).max(one_sided_time(d_pos, vb, a, w));
+    let back = one_sided_time(-d_neg, -v_lo, a, w).max(one_sided_time(-d_neg, -vb, a, w));
+    let t = fwd.min(back);
+    if t.is_finite() {
+        t
+    } else {
+        0.0
+    }
 }
 
 /// The least [`joint_time`] over the turns `d = delta + 2πk`: at one of the
@@ -826,17 +892,25 @@ impl System for DoublePendulum {
         }
     }
 
-    /// The crude form of [`System::time_lower_bound`] (angle gap over
-    /// `ω_max`, rate gap over `α_i`) at the smallest angle and rate gaps
-    /// between `b` and the box, less a relative 2⁻¹⁸. It never exceeds
-    /// the crude form of a state in the box, which the double-integrator
-    /// bound never goes below.
+    /// The larger of the crude form of [`System::time_lower_bound`] (angle
+    /// gap over `ω_max`, rate gap over `α_i`) at the smallest gaps between
+    /// `b` and the box, and the one-sided double-integrator bound of
+    /// [`box_joint_time`] (times the point bound's factor, less 10⁻⁴),
+    /// less a relative 2⁻¹⁸. Neither exceeds the bound of a state in the
+    /// box (module docs, *Time between two states*).
     fn time_lower_bound_box(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4]) -> f32 {
         let w = self.params.velocity_max;
         let t_angle = angle_gap(lo[0], hi[0], b[0]).max(angle_gap(lo[2], hi[2], b[2])) / w;
         let t_rate = (interval_gap(lo[1], hi[1], b[1]) / self.accel[0])
             .max(interval_gap(lo[3], hi[3], b[3]) / self.accel[1]);
-        let t = t_angle.max(t_rate) * crate::index::BOX_SLACK;
+        let one_sided =
+            box_joint_time(lo[0], hi[0], lo[1], hi[1], b[0], b[1], self.accel[0], w).max(
+                box_joint_time(lo[2], hi[2], lo[3], hi[3], b[2], b[3], self.accel[1], w),
+            );
+        let t = t_angle
+            .max(t_rate)
+            .max(JOINT_BOUND_SAFETY * (1.0 - 1e-4) * one_sided)
+            * crate::index::BOX_SLACK;
         if t.is_nan() {
             0.0
         } else {
