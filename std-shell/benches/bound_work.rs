@@ -10,6 +10,8 @@
 //! bound could save; a node scored is one whose bound is below the best
 //! score, which only a tighter node bound (or a different rule) removes.
 
+mod counted;
+use counted::Counted;
 use l4kde::scene::{Scene, SceneProblem};
 use l4kde_core::index::{HeapItem, IndexStorage, KdNode, Link};
 use l4kde_core::plan::rrt::Rrt;
@@ -17,40 +19,10 @@ use l4kde_core::plan::{IterationLimit, Planner};
 use l4kde_core::prelude::*;
 use l4kde_core::select::indexed::IndexedSelector;
 use l4kde_core::select::learned::LearnedScorer;
-use l4kde_core::select::{NodeSelector, TransitionScorer};
+use l4kde_core::select::NodeSelector;
 use l4kde_core::system::dubins::DubinsCar;
-use std::cell::Cell;
 
 type X = [f32; 3];
-
-/// The learned scorer, counting the bounds the search asks of it. It does
-/// not prepare states, so the search bounds nodes one at a time through
-/// `lower_bound`; the answers are the same bits as the preparing path's.
-struct Counted<Sc> {
-    inner: Sc,
-    cells: Cell<u64>,
-    nodes: Cell<u64>,
-}
-
-impl<Sc: TransitionScorer<DubinsCar>> TransitionScorer<DubinsCar> for Counted<Sc> {
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
-    fn score_batch(&mut self, s: &DubinsCar, from: &[X], to: &X, out: &mut [f32]) {
-        self.inner.score_batch(s, from, to, out)
-    }
-    fn lower_bound(&self, s: &DubinsCar, from: &X, to: &X) -> f32 {
-        self.nodes.set(self.nodes.get() + 1);
-        self.inner.lower_bound(s, from, to)
-    }
-    fn lower_bound_box(&self, s: &DubinsCar, lo: &X, hi: &X, to: &X) -> f32 {
-        self.cells.set(self.cells.get() + 1);
-        self.inner.lower_bound_box(s, lo, hi, to)
-    }
-    fn batch_hint(&self) -> usize {
-        self.inner.batch_hint()
-    }
-}
 
 const CAPACITY: usize = 20_000;
 const ITERATIONS: u64 = 3_000;
@@ -77,11 +49,10 @@ fn main() {
         let mut kd_nodes = vec![KdNode::EMPTY; kd];
         let mut heap = vec![HeapItem::EMPTY; kd + 4096];
         let network = l4kde_core::nn::embedded::dubins().expect("embedded network");
-        let scorer = Counted {
-            inner: LearnedScorer::new::<DubinsCar>(network).expect("a Dubins network"),
-            cells: Cell::new(0),
-            nodes: Cell::new(0),
-        };
+        // The counting wrapper does not prepare states, so the search
+        // bounds nodes one at a time; the answers are the same bits.
+        let scorer =
+            Counted::new(LearnedScorer::new::<DubinsCar>(network).expect("a Dubins network"));
         let storage = IndexStorage {
             links: &mut links,
             nodes: &mut kd_nodes,
@@ -99,7 +70,10 @@ fn main() {
         );
         let st = sel.stats();
         let q = st.queries.max(1) as f64;
-        let (cells, nodes) = (sel.scorer.cells.get() as f64, sel.scorer.nodes.get() as f64);
+        let (cells, nodes) = (
+            sel.scorer.boxes.get() as f64,
+            sel.scorer.points.get() as f64,
+        );
         println!(
             "| {scene} | {omega} | {} | {:.1} | {:.1} | {:.1} | {:.0} % |",
             tree.len(),

@@ -21,10 +21,11 @@
 //! each size the ratio of the learned bounded search's time to the indexed
 //! Euclidean one is printed.
 
-use std::cell::Cell;
 use std::hint::black_box;
 use std::time::Instant;
 
+mod counted;
+use counted::Counted;
 use l4kde_core::index::{HeapItem, IndexStorage, KdNode, Link};
 use l4kde_core::plan::rrt::Rrt;
 use l4kde_core::plan::{IterationLimit, Planner};
@@ -90,44 +91,6 @@ impl<Sc: TransitionScorer<DubinsCar>> Measured for ScanSelector<Sc> {
 impl<Sc: TransitionScorer<DubinsCar>> Measured for IndexedSelector<'_, X, Sc> {
     fn scored(&self) -> u64 {
         self.scored
-    }
-}
-
-/// A scorer wrapper that counts the bounds a search evaluates (work that a
-/// loaded machine's timings cannot blur).
-struct Counted<Sc> {
-    inner: Sc,
-    boxes: Cell<u64>,
-    points: Cell<u64>,
-}
-
-impl<Sc> Counted<Sc> {
-    fn new(inner: Sc) -> Self {
-        Counted {
-            inner,
-            boxes: Cell::new(0),
-            points: Cell::new(0),
-        }
-    }
-}
-
-impl<Sc: TransitionScorer<DubinsCar>> TransitionScorer<DubinsCar> for Counted<Sc> {
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
-    fn score_batch(&mut self, s: &DubinsCar, from: &[X], to: &X, out: &mut [f32]) {
-        self.inner.score_batch(s, from, to, out)
-    }
-    fn lower_bound(&self, s: &DubinsCar, from: &X, to: &X) -> f32 {
-        self.points.set(self.points.get() + 1);
-        self.inner.lower_bound(s, from, to)
-    }
-    fn lower_bound_box(&self, s: &DubinsCar, lo: &X, hi: &X, to: &X) -> f32 {
-        self.boxes.set(self.boxes.get() + 1);
-        self.inner.lower_bound_box(s, lo, hi, to)
-    }
-    fn batch_hint(&self) -> usize {
-        self.inner.batch_hint()
     }
 }
 

@@ -892,7 +892,6 @@ where
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
     let mut buffers = IndexBuffers::<S::State>::for_capacity(capacity)?;
     let mut prepared = vec![[0.0; 4]; capacity];
-    let shadow_scorer = scorer.clone();
     let mut sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
         .map_err(index_error)?;
     sel.approximate(ctx.options.approximation);
@@ -903,7 +902,7 @@ where
     let mut shadow_prepared = vec![[0.0; 4]; capacity];
     let mut shadow = IndexedSelector::with_prepared(
         sys,
-        shadow_scorer,
+        sel.scorer.clone(),
         shadow_buffers.storage(),
         &mut shadow_prepared,
     )
