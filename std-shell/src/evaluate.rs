@@ -313,16 +313,7 @@ fn held_out(
     }
     let int8 = Array1::from(int8);
     let q_int8 = quality(&int8, &truth)?;
-    let (q_float, agree) = match float {
-        Some(f) => {
-            let pred: Array1<f32> = rows.iter().map(|x| f.predict(x)).collect();
-            (
-                Some(quality(&pred, &truth)?),
-                Some(agreement(f, mlp, &rows)),
-            )
-        }
-        None => (None, None),
-    };
+    let (q_float, agree) = float_quality(float, mlp, &rows, &truth)?;
     let step = (truth.len() / SCATTER_POINTS).max(1);
     let scatter = (0..truth.len())
         .step_by(step)
@@ -338,6 +329,24 @@ fn held_out(
         },
         scatter,
     ))
+}
+
+/// The float network's quality against `truth` on the feature rows
+/// `rows`, and the int8 network's agreement with it; both `None` without
+/// a float network.
+pub(crate) fn float_quality(
+    float: Option<&FloatMlp>,
+    mlp: &Mlp<'_>,
+    rows: &[Vec<f32>],
+    truth: &Array1<f32>,
+) -> anyhow::Result<(Option<Quality>, Option<Agreement>)> {
+    Ok(match float {
+        Some(f) => {
+            let pred: Array1<f32> = rows.iter().map(|x| f.predict(x)).collect();
+            (Some(quality(&pred, truth)?), Some(agreement(f, mlp, rows)))
+        }
+        None => (None, None),
+    })
 }
 
 /// One query's outcome.

@@ -34,6 +34,7 @@ pub mod dataset;
 pub mod evaluate;
 pub mod fuzz;
 pub mod golden;
+pub mod label_fit;
 pub mod mlp;
 pub mod params;
 pub mod plot;

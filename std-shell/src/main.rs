@@ -557,9 +557,17 @@ struct EvaluateArgs {
     /// Draw predicted vs true cost as PNG here.
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
+    /// Instead, measure the network on the labelled pairs of this dataset
+    /// (any system, e.g. a held-out turn rate): its fit to the labels and
+    /// how far labels and predictions lie above the lower bound.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["pairs", "scene", "trees", "png"])]
+    data: Option<PathBuf>,
 }
 
 fn evaluate_network(a: EvaluateArgs) -> Result<()> {
+    if let Some(data) = &a.data {
+        return evaluate_labels(&a, data);
+    }
     let opts = EvaluateOptions {
         system: a.system,
         weights: a.weights,
@@ -572,17 +580,81 @@ fn evaluate_network(a: EvaluateArgs) -> Result<()> {
         ..EvaluateOptions::default()
     };
     let report = evaluate::evaluate(&opts)?;
-    let text = serde_json::to_string_pretty(&report)?;
-    outln!("{text}");
-    if let Some(path) = &a.json {
-        l4kde::atomic::write(path, text + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        outln!("wrote {}", path.display());
-    }
+    print_json(&report, a.json.as_deref())?;
     if let Some(path) = &a.png {
         evaluate::scatter_png(path, &report)?;
         outln!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+/// Prints `report` as JSON and, with `json`, writes it there too.
+fn print_json(report: &impl serde::Serialize, json: Option<&std::path::Path>) -> Result<()> {
+    let text = serde_json::to_string_pretty(report)?;
+    outln!("{text}");
+    if let Some(path) = json {
+        l4kde::atomic::write(path, text + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        outln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `l4kde evaluate --data FILE`: [`l4kde::label_fit`] for the system named.
+fn evaluate_labels(a: &EvaluateArgs, data: &std::path::Path) -> Result<()> {
+    use l4kde::run::ShellSystem;
+    use l4kde_core::system::{
+        dubins::DubinsCar, pendulum::DoublePendulum, trailer::Trailer, System,
+    };
+    fn fit<S: ShellSystem + l4kde::dataset::Labeled + System>(
+        a: &EvaluateArgs,
+        table: &l4kde::dataset::Table,
+    ) -> Result<l4kde::label_fit::LabelFit> {
+        let owned;
+        let mlp = match &a.weights {
+            Some(p) => {
+                owned = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+                l4kde_core::nn::Mlp::parse(&owned, S::NAME)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+            }
+            None => match S::embedded_network() {
+                Some(Ok(m)) => m,
+                Some(Err(e)) => anyhow::bail!("the embedded {} network: {e}", S::NAME),
+                None => anyhow::bail!("this build has no embedded network: pass --weights FILE"),
+            },
+        };
+        let float_file = a.float.clone().or_else(|| {
+            let guess = match &a.weights {
+                Some(w) => {
+                    w.with_file_name(format!("{}.float.json", w.file_stem()?.to_string_lossy()))
+                }
+                None => PathBuf::from(format!("weights/{}.float.json", S::NAME)),
+            };
+            guess.exists().then_some(guess)
+        });
+        let float = match &float_file {
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("cannot read {}", p.display()))?;
+                Some(
+                    serde_json::from_str::<l4kde::mlp::FloatMlp>(&text)
+                        .with_context(|| format!("{}: not a float network", p.display()))?,
+                )
+            }
+            None => None,
+        };
+        l4kde::label_fit::label_fit::<S>(&mlp, float.as_ref(), table)
+    }
+    let table = l4kde::dataset::load(data)?;
+    let report = match a.system.as_str() {
+        "dubins" => fit::<DubinsCar>(a, &table)?,
+        "trailer" => fit::<Trailer>(a, &table)?,
+        "double-pendulum" | "pendulum" => fit::<DoublePendulum>(a, &table)?,
+        other => {
+            anyhow::bail!("unknown system `{other}`: expected dubins, trailer or double-pendulum")
+        }
+    };
+    print_json(&report, a.json.as_deref())?;
     Ok(())
 }
 

@@ -293,6 +293,41 @@ fn the_cli_generates_trains_and_evaluates() {
     let a = &report["planner"]["selection_agreement"];
     assert!(a["euclidean"].as_f64().unwrap() <= 1.0 && a["learned"].as_f64().unwrap() >= 0.0);
     assert_eq!(std::fs::read(&png).unwrap()[1..4], *b"PNG");
+    // The same network on the labelled file itself: exact labels never lie
+    // below the lower bound, so every ratio to it is at least 1.
+    let fit = dir().join("cli_fit.json");
+    let (ok, _, err) = l4kde(&[
+        "evaluate",
+        "--weights",
+        w.to_str().unwrap(),
+        "--data",
+        csv.to_str().unwrap(),
+        "--json",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fit).unwrap()).unwrap();
+    assert_eq!(fit["rows"], 1500);
+    assert_eq!(fit["labels_below_bound"], 0);
+    assert!(
+        fit["label_over_bound"]["p50"].as_f64().unwrap() >= 1.0,
+        "{fit}"
+    );
+    assert!(
+        fit["prediction_over_bound"]["p50"].as_f64().unwrap() >= 1.0,
+        "{fit}"
+    );
+    assert!(fit["float"]["spearman"].as_f64().is_some(), "{fit}");
+    // A Dubins file is refused for the trailer, naming the header.
+    let (ok, _, err) = l4kde(&[
+        "evaluate",
+        "--system",
+        "trailer",
+        "--data",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("header"), "{err}");
 }
 
 #[test]
@@ -333,4 +368,11 @@ fn trailer_tree_labels_go_through_the_same_pipeline() {
     let bytes = std::fs::read(&train.out).unwrap();
     let mlp = Mlp::parse(&bytes, "trailer").unwrap();
     assert_eq!(verify(&mlp, &std::fs::read(&s.golden).unwrap()), Ok(64));
+    // Tree labels are costs of feasible paths: never below the trailer's
+    // provable bound.
+    let fit = l4kde::label_fit::label_fit::<l4kde_core::system::trailer::Trailer>(&mlp, None, &t)
+        .unwrap();
+    assert_eq!(fit.rows, 700);
+    assert_eq!(fit.labels_below_bound, 0);
+    assert!(fit.label_over_bound.unwrap().p50 >= 1.0);
 }

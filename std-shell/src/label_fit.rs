@@ -1,0 +1,168 @@
+//! `l4kde evaluate --data FILE`: how a network fits a labelled dataset of
+//! any system, and how tight the system's provable lower bound is.
+//!
+//! The car has exact costs, so `l4kde evaluate` without `--data` measures
+//! its network against them ([`crate::evaluate`]). The trailer and the
+//! pendulum have none: what can be measured is the fit to labels the
+//! network did not train on (a dataset drawn under another seed, or at
+//! parameters outside the training set, such as a held-out turn rate), and
+//! the two ratios that decide how much the bounded search prunes:
+//!
+//! * **label / bound**: how far the best known cost of a pair (its label,
+//!   an upper bound on the optimum for planner labels) lies above
+//!   [`System::time_lower_bound`]. Near 1, the bound is nearly as good as
+//!   the cost and prunes almost every node that cannot win.
+//! * **prediction / bound**: the same for the int8 network's prediction,
+//!   clamped to the bound as [`LearnedScorer`](l4kde_core::select::learned::LearnedScorer)
+//!   clamps it. The search scores every node whose bound lies below the
+//!   best prediction, so predictions far above the bounds score many nodes.
+//!
+//! Every figure is over all rows of the file, in file order, so the report
+//! is deterministic.
+
+use crate::dataset::{Labeled, Table};
+use crate::mlp::FloatMlp;
+use crate::quantise::{feature_vec, Agreement};
+use crate::train::{featurize, quality, Quality};
+use anyhow::bail;
+use l4kde_core::nn::Mlp;
+use l4kde_core::system::System;
+use ndarray::Array1;
+
+/// Mean, median and 90th percentile of a ratio.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct RatioStats {
+    /// Mean.
+    pub mean: f64,
+    /// Median.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+}
+
+impl RatioStats {
+    /// The statistics of `values` (finite ones only); `None` if none is.
+    pub fn of(values: &[f64]) -> Option<RatioStats> {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+        Some(RatioStats {
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+            p50: at(0.5),
+            p90: at(0.9),
+        })
+    }
+}
+
+/// What [`label_fit`] measured.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LabelFit {
+    /// The system.
+    pub system: String,
+    /// Rows evaluated.
+    pub rows: usize,
+    /// Mean label, s.
+    pub mean_label: f32,
+    /// The int8 network, clamped to the lower bound, against the labels.
+    pub int8: Quality,
+    /// The float network (unclamped) against the labels, when given.
+    pub float: Option<Quality>,
+    /// The int8 network against the float one, when given.
+    pub int8_vs_float: Option<Agreement>,
+    /// Label over lower bound, over the rows whose bound is positive.
+    pub label_over_bound: Option<RatioStats>,
+    /// Clamped int8 prediction over lower bound, same rows.
+    pub prediction_over_bound: Option<RatioStats>,
+    /// Rows whose label lies below the lower bound by more than 0.1 %
+    /// (0 for correct labels and a correct bound).
+    pub labels_below_bound: usize,
+}
+
+/// Measures `mlp` (and `float`, if given) on the labelled rows of `table`
+/// for system `S` (see the module docs).
+pub fn label_fit<S: Labeled + System>(
+    mlp: &Mlp<'_>,
+    float: Option<&FloatMlp>,
+    table: &Table,
+) -> anyhow::Result<LabelFit> {
+    if table.rows() < 2 {
+        bail!(
+            "the dataset has {} rows: at least 2 are needed",
+            table.rows()
+        );
+    }
+    if mlp.input_dim() != S::feature_dim(mlp.features()) {
+        bail!(
+            "the network takes {} inputs, the {} features {}",
+            mlp.input_dim(),
+            S::NAME,
+            S::feature_dim(mlp.features())
+        );
+    }
+    if let Some(f) = float {
+        if f.features != mlp.features().name() || f.input_dim() != mlp.input_dim() {
+            bail!(
+                "the float network's features ({}, {} inputs) are not the int8 network's ({}, {})",
+                f.features,
+                f.input_dim(),
+                mlp.features().name(),
+                mlp.input_dim()
+            );
+        }
+    }
+    let data = featurize::<S>(table, mlp.features())?;
+    let truth: Array1<f32> = data.targets().clone();
+    let rows: Vec<Vec<f32>> = data.records().outer_iter().map(|r| r.to_vec()).collect();
+    let w = S::columns().len();
+    let mut int8 = Vec::with_capacity(rows.len());
+    let (mut over_label, mut over_pred) = (Vec::new(), Vec::new());
+    let mut below = 0;
+    for (i, x) in rows.iter().enumerate() {
+        let (sys, a, b) = S::from_row(&table.row(i)[..w])?;
+        let bound = sys.time_lower_bound(&a, &b);
+        let p = mlp.predict(&feature_vec(x)).max(bound);
+        int8.push(p);
+        let label = truth[i];
+        if label < bound * 0.999 {
+            below += 1;
+        }
+        if bound > 0.0 {
+            over_label.push(f64::from(label / bound));
+            over_pred.push(f64::from(p / bound));
+        }
+    }
+    let int8 = Array1::from(int8);
+    let (q_float, agree) = crate::evaluate::float_quality(float, mlp, &rows, &truth)?;
+    Ok(LabelFit {
+        system: S::NAME.to_string(),
+        rows: rows.len(),
+        mean_label: truth.mean().unwrap_or(0.0),
+        int8: quality(&int8, &truth)?,
+        float: q_float,
+        int8_vs_float: agree,
+        label_over_bound: RatioStats::of(&over_label),
+        prediction_over_bound: RatioStats::of(&over_pred),
+        labels_below_bound: below,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ratio_stats_are_the_mean_median_and_p90_of_the_finite_values() {
+        let v: Vec<f64> = (1..=11)
+            .map(f64::from)
+            .chain([f64::NAN, f64::INFINITY])
+            .collect();
+        let s = RatioStats::of(&v).unwrap();
+        assert_eq!(s.mean, 6.0);
+        assert_eq!(s.p50, 6.0);
+        assert_eq!(s.p90, 10.0);
+        assert!(RatioStats::of(&[f64::NAN]).is_none());
+    }
+}
