@@ -391,7 +391,10 @@ pub const DEMO_RUNS: [DemoRun; 11] = [
     DemoRun::anytime(DemoPlanner::Sst, 7, DEMO_SST_ITERATIONS),
     DemoRun::anytime(DemoPlanner::SstStar, 7, DEMO_SST_ITERATIONS),
     DemoRun::anytime(DemoPlanner::AoEst, 7, DEMO_ANYTIME_ITERATIONS),
-    DemoRun::rrt_learned(5, DEMO_MAX_ITERATIONS),
+    // Seed 2: the first of seeds 1–20 whose learned RRT solves within the
+    // 800-node tree with the embedded network (12 of the 20 do; 14 with the
+    // Euclidean selector).
+    DemoRun::rrt_learned(2, DEMO_MAX_ITERATIONS),
     DemoRun::anytime(DemoPlanner::AoRrt, 7, DEMO_ANYTIME_ITERATIONS).learned(),
     DemoRun::anytime(DemoPlanner::Sst, 7, DEMO_SST_ITERATIONS).learned(),
 ];

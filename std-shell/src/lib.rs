@@ -31,6 +31,7 @@ pub mod atomic;
 pub mod bench;
 pub mod charts;
 pub mod dataset;
+pub mod equalise;
 pub mod evaluate;
 pub mod fuzz;
 pub mod golden;

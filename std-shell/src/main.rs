@@ -493,6 +493,11 @@ struct TrainArgs {
     /// activations, straight-through gradients); 0: float training only.
     #[arg(long, value_name = "N", default_value_t = 0)]
     qat_epochs: usize,
+    /// Equalise the activation ranges before quantising, with this exponent
+    /// in [0, 1] (the same function; 0: off, 1: every channel stretched to
+    /// its tensor's range).
+    #[arg(long, value_name = "ALPHA", default_value_t = 0.0)]
+    equalise: f32,
 }
 
 fn train_network(a: TrainArgs) -> Result<()> {
@@ -512,6 +517,7 @@ fn train_network(a: TrainArgs) -> Result<()> {
         curve: a.curve,
         progress: true,
         qat_epochs: a.qat_epochs,
+        equalise: a.equalise,
     };
     let s = train::train_file(&opts)?;
     let text = serde_json::to_string_pretty(&s)?;

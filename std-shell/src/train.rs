@@ -897,6 +897,9 @@ pub struct TrainOptions {
     pub progress: bool,
     /// Quantisation-aware epochs at the end (0: none; see [`MlpParams::qat_epochs`]).
     pub qat_epochs: usize,
+    /// Exponent of the activation range equalisation applied before
+    /// quantisation ([`crate::equalise`]; 0: none).
+    pub equalise: f32,
 }
 
 impl Default for TrainOptions {
@@ -918,6 +921,7 @@ impl Default for TrainOptions {
             curve: None,
             progress: true,
             qat_epochs: p.qat_epochs,
+            equalise: 0.0,
         }
     }
 }
@@ -1118,6 +1122,9 @@ pub fn train_dataset<S: Labeled>(
             CALIBRATION_SEED,
         ),
     );
+    // Equalising keeps the float function, so the float JSON written below
+    // is the equalised network (the one the int8 file quantises).
+    let float = crate::equalise::equalise(&float, &calibration, opts.equalise);
     let bytes = quantise(&float, &calibration, CALIBRATION_SEED)?;
     let mlp = Mlp::parse(&bytes, S::NAME).map_err(|e| anyhow::anyhow!("{e}"))?;
     let check_idx = pick_rows(&valid_rows, AGREEMENT_SAMPLES, GOLDEN_SEED ^ 1);

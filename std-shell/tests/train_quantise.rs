@@ -48,6 +48,45 @@ fn tiny(name: &str, kind: FeatureKind) -> (TrainOptions, l4kde::train::TrainSumm
 }
 
 #[test]
+fn equalised_training_writes_the_same_function_with_valid_golden_vectors() {
+    let data = dir().join("eq.csv");
+    table(2000, 4).save(&data).unwrap();
+    let run = |alpha: f32, name: &str| {
+        let opts = TrainOptions {
+            data: vec![data.clone()],
+            out: dir().join(format!("{name}.l4w")),
+            hidden: 8,
+            epochs: 2,
+            equalise: alpha,
+            progress: false,
+            ..TrainOptions::default()
+        };
+        (train_file(&opts).unwrap(), opts)
+    };
+    let (plain, _) = run(0.0, "eq0");
+    let (eq, opts) = run(0.5, "eq5");
+    // Training is deterministic and equalising changes only the scales, so
+    // the two float networks compute the same costs.
+    let load = |p: &std::path::Path| -> FloatMlp {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let (f0, f5) = (load(&plain.float_json), load(&eq.float_json));
+    assert_ne!(f0, f5, "the equalised network has other weights");
+    for x in table(50, 9).data.chunks(8) {
+        let mut v = vec![0.0; f0.input_dim()];
+        use l4kde::dataset::Labeled;
+        use l4kde_core::nn::features::Featurize;
+        let (car, a, b) = l4kde_core::system::dubins::DubinsCar::from_row(&x[..7]).unwrap();
+        car.features(FeatureKind::Canonical, &a, &b, &mut v);
+        let (p0, p5) = (f0.predict(&v), f5.predict(&v));
+        assert!((p0 - p5).abs() <= 1e-3 * (1.0 + p0.abs()), "{p0} vs {p5}");
+    }
+    let bytes = std::fs::read(&opts.out).unwrap();
+    let mlp = Mlp::parse(&bytes, "dubins").unwrap();
+    assert_eq!(verify(&mlp, &std::fs::read(&eq.golden).unwrap()), Ok(64));
+}
+
+#[test]
 fn quantisation_aware_epochs_run_last_and_keep_a_valid_network() {
     let data = dir().join("qat.csv");
     table(2000, 4).save(&data).unwrap();
