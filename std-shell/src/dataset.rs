@@ -831,10 +831,11 @@ fn save_and_summarise(
 /// ([`planner_labels::search_labels`] with [`SearchLabelOptions::default`]'s
 /// labels per root, as many roots as `samples` needs; the first `samples`
 /// rows are written). The car's roots draw Ω from the turn rates and
-/// start in the `extent` box ([`planner_labels::dubins_search_problem`]);
-/// the trailer's ([`planner_labels::trailer_search_problem`]) and the
-/// pendulum's ([`planner_labels::pendulum_search_problem`]) have the
-/// parameters their tree labels have.
+/// start in the `extent` box ([`planner_labels::dubins_search_problem`]),
+/// and so do the trailer's ([`planner_labels::trailer_search_problem`],
+/// its other parameters the defaults); the pendulum's
+/// ([`planner_labels::pendulum_search_problem`]) have the parameters its
+/// tree labels have.
 pub fn generate_search(
     opts: &DatasetOptions,
     system: &str,
@@ -860,10 +861,10 @@ pub fn generate_search(
                 pb,
             )
         } else if system == Trailer::NAME {
-            let rates = [TrailerParams::default().turn_rate];
+            let rates = &opts.turn_rates;
             planner_labels::search_labels(
                 sopts,
-                |_, rng| planner_labels::trailer_search_problem(&rates, extent, rng),
+                |_, rng| planner_labels::trailer_search_problem(rates, extent, rng),
                 pb,
             )
         } else {

@@ -371,7 +371,8 @@ struct DatasetArgs {
     /// Output CSV file.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
-    /// Turn rates Ω to condition on, comma separated [default: 15 values in [0.5, π]].
+    /// Turn rates Ω to condition on, comma separated (the car, and the
+    /// trailer's `planner` labels) [default: 15 values in [0.5, π]].
     #[arg(long, value_delimiter = ',', value_name = "LIST")]
     turn_rates: Vec<f32>,
     /// Seed (the same seed gives the same file, whatever the thread count).

@@ -898,7 +898,7 @@ mod tests {
 
     /// The trailer's time lower bound (the tractor's Dubins time) never
     /// exceeds a search label, the duration of a real trajectory, and is
-    /// tight on them.
+    /// tight on them, at every turn rate the roots draw.
     #[test]
     fn trailer_bound_never_exceeds_a_search_label() {
         let opts = SearchLabelOptions {
@@ -908,9 +908,18 @@ mod tests {
             seed: 9,
             ..SearchLabelOptions::default()
         };
-        let make = |_: usize, rng: &mut Rng| trailer_search_problem(&[0.5], 10.0, rng);
+        let opts = SearchLabelOptions { roots: 4, ..opts };
+        let rates = [0.5, 2.0];
+        let make = |_: usize, rng: &mut Rng| trailer_search_problem(&rates, 10.0, rng);
         let table = search_labels(&opts, make, &ProgressBar::hidden()).unwrap();
-        assert!(table.rows() > 500, "{}", table.rows());
+        assert!(table.rows() > 1000, "{}", table.rows());
+        // The roots draw their turn rate from the list: both occur.
+        for w in rates {
+            assert!(
+                (0..table.rows()).any(|i| table.row(i)[8] == w),
+                "no row at Ω = {w}"
+            );
+        }
         let mut ratio = 0.0f64;
         for i in 0..table.rows() {
             let r = table.row(i);
