@@ -39,28 +39,10 @@ fn channel_ranges<I: AsRef<[f32]>>(float: &FloatMlp, calibration: &[I]) -> Vec<V
         ranges.push(vec![0.0; l.outputs]);
     }
     for x in calibration {
-        let x = x.as_ref();
-        let mut a: Vec<f32> = (0..float.input_dim())
-            .map(|j| {
-                (x.get(j).copied().unwrap_or(0.0) - float.input_offset[j]) * float.input_scale[j]
-            })
-            .collect();
-        for (r, v) in ranges[0].iter_mut().zip(&a) {
-            *r = r.max(v.abs());
-        }
-        for (k, l) in float.layers[..hidden].iter().enumerate() {
-            a = (0..l.outputs)
-                .map(|o| {
-                    let row = &l.weights[o * l.inputs..(o + 1) * l.inputs];
-                    let y = l.bias[o] + row.iter().zip(&a).map(|(w, v)| w * v).sum::<f32>();
-                    if l.relu {
-                        y.max(0.0)
-                    } else {
-                        y
-                    }
-                })
-                .collect();
-            for (r, v) in ranges[k + 1].iter_mut().zip(&a) {
+        // The input and the hidden layers' outputs (not the logit).
+        let acts = float.activations(x.as_ref());
+        for (r, a) in ranges.iter_mut().zip(&acts) {
+            for (r, v) in r.iter_mut().zip(a) {
                 *r = r.max(v.abs());
             }
         }

@@ -207,17 +207,53 @@ fn weight_bytes(
 
 /// The float network file to compare with, if any.
 fn float_path(opts: &EvaluateOptions) -> Option<PathBuf> {
-    if let Some(p) = &opts.float {
-        return Some(p.clone());
+    float_path_for(
+        opts.float.as_deref(),
+        opts.weights.as_deref(),
+        DubinsCar::NAME,
+    )
+}
+
+/// The float network to compare a `system` network with: `float` if given,
+/// else `STEM.float.json` beside the weights file `weights`, else (for the
+/// embedded network) `weights/SYSTEM.float.json`; a guessed file only if
+/// it exists.
+pub(crate) fn float_path_for(
+    float: Option<&Path>,
+    weights: Option<&Path>,
+    system: &str,
+) -> Option<PathBuf> {
+    if let Some(p) = float {
+        return Some(p.to_path_buf());
     }
-    let guess = match &opts.weights {
+    let guess = match weights {
         Some(w) => {
             let stem = w.file_stem()?.to_string_lossy().to_string();
             w.with_file_name(format!("{stem}.float.json"))
         }
-        None => PathBuf::from("weights/dubins.float.json"),
+        None => PathBuf::from(format!("weights/{system}.float.json")),
     };
     guess.exists().then_some(guess)
+}
+
+/// Reads the float network at `path`, refusing one whose features are not
+/// `mlp`'s.
+pub(crate) fn load_float(path: &Path, mlp: &Mlp<'_>) -> anyhow::Result<FloatMlp> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let f: FloatMlp = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a float network", path.display()))?;
+    if f.features != mlp.features().name() || f.input_dim() != mlp.input_dim() {
+        bail!(
+            "{}: its features ({}, {} inputs) are not the weights' ({}, {})",
+            path.display(),
+            f.features,
+            f.input_dim(),
+            mlp.features().name(),
+            mlp.input_dim()
+        );
+    }
+    Ok(f)
 }
 
 /// Most held-out pairs `l4kde evaluate --pairs` may ask for.
@@ -246,26 +282,10 @@ pub fn evaluate(opts: &EvaluateOptions) -> anyhow::Result<EvaluateReport> {
     let (bytes, source) = weight_bytes(opts)?;
     let mlp = Mlp::parse(&bytes, DubinsCar::NAME).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let float_file = float_path(opts);
-    let float: Option<FloatMlp> = match &float_file {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            let f: FloatMlp = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a float network", p.display()))?;
-            if f.features != mlp.features().name() || f.input_dim() != mlp.input_dim() {
-                bail!(
-                    "{}: its features ({}, {} inputs) are not the weights' ({}, {})",
-                    p.display(),
-                    f.features,
-                    f.input_dim(),
-                    mlp.features().name(),
-                    mlp.input_dim()
-                );
-            }
-            Some(f)
-        }
-        None => None,
-    };
+    let float = float_file
+        .as_deref()
+        .map(|p| load_float(p, &mlp))
+        .transpose()?;
     let network = NetworkInfo {
         source,
         checksum: mlp.checksum(),

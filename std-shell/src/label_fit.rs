@@ -21,13 +21,16 @@
 //! is deterministic.
 
 use crate::dataset::{Labeled, Table};
+use crate::evaluate::{float_path_for, load_float};
 use crate::mlp::FloatMlp;
 use crate::quantise::{feature_vec, Agreement};
+use crate::run::ShellSystem;
 use crate::train::{featurize, quality, Quality};
-use anyhow::bail;
+use anyhow::{bail, Context};
 use l4kde_core::nn::Mlp;
-use l4kde_core::system::System;
+use l4kde_core::system::{dubins::DubinsCar, pendulum::DoublePendulum, trailer::Trailer, System};
 use ndarray::Array1;
+use std::path::Path;
 
 /// Mean, median and 90th percentile of a ratio.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -79,6 +82,48 @@ pub struct LabelFit {
     /// Rows whose label lies below the lower bound by more than 0.1 %
     /// (0 for correct labels and a correct bound).
     pub labels_below_bound: usize,
+}
+
+/// `l4kde evaluate --system SYSTEM --data DATA`: loads the network
+/// (`weights`, or the one compiled in for the system), its float version
+/// (`float`, or the file beside the weights, see
+/// [`crate::evaluate`]'s rule) and the labelled file, and measures them
+/// with [`label_fit`].
+pub fn label_fit_files(
+    system: &str,
+    weights: Option<&Path>,
+    float: Option<&Path>,
+    data: &Path,
+) -> anyhow::Result<LabelFit> {
+    fn fit<S: ShellSystem + Labeled + System>(
+        weights: Option<&Path>,
+        float: Option<&Path>,
+        table: &Table,
+    ) -> anyhow::Result<LabelFit> {
+        let owned;
+        let mlp = match weights {
+            Some(p) => {
+                owned = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+                Mlp::parse(&owned, S::NAME).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+            }
+            None => match S::embedded_network() {
+                Some(Ok(m)) => m,
+                Some(Err(e)) => bail!("the embedded {} network: {e}", S::NAME),
+                None => bail!("this build has no embedded network: pass --weights FILE"),
+            },
+        };
+        let float = float_path_for(float, weights, S::NAME)
+            .map(|p| load_float(&p, &mlp))
+            .transpose()?;
+        label_fit::<S>(&mlp, float.as_ref(), table)
+    }
+    let table = crate::dataset::load(data)?;
+    match system {
+        "dubins" => fit::<DubinsCar>(weights, float, &table),
+        "trailer" => fit::<Trailer>(weights, float, &table),
+        "double-pendulum" | "pendulum" => fit::<DoublePendulum>(weights, float, &table),
+        other => bail!("unknown system `{other}`: expected dubins, trailer or double-pendulum"),
+    }
 }
 
 /// Measures `mlp` (and `float`, if given) on the labelled rows of `table`

@@ -609,58 +609,12 @@ fn print_json(report: &impl serde::Serialize, json: Option<&std::path::Path>) ->
 
 /// `l4kde evaluate --data FILE`: [`l4kde::label_fit`] for the system named.
 fn evaluate_labels(a: &EvaluateArgs, data: &std::path::Path) -> Result<()> {
-    use l4kde::run::ShellSystem;
-    use l4kde_core::system::{
-        dubins::DubinsCar, pendulum::DoublePendulum, trailer::Trailer, System,
-    };
-    fn fit<S: ShellSystem + l4kde::dataset::Labeled + System>(
-        a: &EvaluateArgs,
-        table: &l4kde::dataset::Table,
-    ) -> Result<l4kde::label_fit::LabelFit> {
-        let owned;
-        let mlp = match &a.weights {
-            Some(p) => {
-                owned = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
-                l4kde_core::nn::Mlp::parse(&owned, S::NAME)
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
-            }
-            None => match S::embedded_network() {
-                Some(Ok(m)) => m,
-                Some(Err(e)) => anyhow::bail!("the embedded {} network: {e}", S::NAME),
-                None => anyhow::bail!("this build has no embedded network: pass --weights FILE"),
-            },
-        };
-        let float_file = a.float.clone().or_else(|| {
-            let guess = match &a.weights {
-                Some(w) => {
-                    w.with_file_name(format!("{}.float.json", w.file_stem()?.to_string_lossy()))
-                }
-                None => PathBuf::from(format!("weights/{}.float.json", S::NAME)),
-            };
-            guess.exists().then_some(guess)
-        });
-        let float = match &float_file {
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("cannot read {}", p.display()))?;
-                Some(
-                    serde_json::from_str::<l4kde::mlp::FloatMlp>(&text)
-                        .with_context(|| format!("{}: not a float network", p.display()))?,
-                )
-            }
-            None => None,
-        };
-        l4kde::label_fit::label_fit::<S>(&mlp, float.as_ref(), table)
-    }
-    let table = l4kde::dataset::load(data)?;
-    let report = match a.system.as_str() {
-        "dubins" => fit::<DubinsCar>(a, &table)?,
-        "trailer" => fit::<Trailer>(a, &table)?,
-        "double-pendulum" | "pendulum" => fit::<DoublePendulum>(a, &table)?,
-        other => {
-            anyhow::bail!("unknown system `{other}`: expected dubins, trailer or double-pendulum")
-        }
-    };
+    let report = l4kde::label_fit::label_fit_files(
+        &a.system,
+        a.weights.as_deref(),
+        a.float.as_deref(),
+        data,
+    )?;
     print_json(&report, a.json.as_deref())?;
     Ok(())
 }

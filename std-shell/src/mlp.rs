@@ -24,6 +24,23 @@ pub struct DenseLayer {
     pub relu: bool,
 }
 
+impl DenseLayer {
+    /// `W a + b`, then the ReLU if the layer has one.
+    pub fn forward(&self, a: &[f32]) -> Vec<f32> {
+        (0..self.outputs)
+            .map(|o| {
+                let row = &self.weights[o * self.inputs..(o + 1) * self.inputs];
+                let y = self.bias[o] + row.iter().zip(a).map(|(w, x)| w * x).sum::<f32>();
+                if self.relu {
+                    y.max(0.0)
+                } else {
+                    y
+                }
+            })
+            .collect()
+    }
+}
+
 /// A float MLP with its input normalisation and output scaling.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FloatMlp {
@@ -49,26 +66,38 @@ impl FloatMlp {
         self.input_offset.len()
     }
 
-    /// The pre-sigmoid output for one raw feature vector.
-    pub fn logit(&self, features: &[f32]) -> f32 {
-        let mut a: Vec<f32> = features
+    /// The normalised input `z = (x − input_offset) · input_scale` of one
+    /// raw feature vector (extra trailing values are ignored).
+    pub fn normalise(&self, features: &[f32]) -> Vec<f32> {
+        features
             .iter()
             .zip(&self.input_offset)
             .zip(&self.input_scale)
             .map(|((x, o), s)| (x - o) * s)
-            .collect();
+            .collect()
+    }
+
+    /// Every tensor of the forward pass of one raw feature vector: the
+    /// normalised input, then each layer's output (after its ReLU); the
+    /// last is the one-element logit. Quantisation calibrates its ranges
+    /// on these, so they are exactly what [`FloatMlp::logit`] computes.
+    pub fn activations(&self, features: &[f32]) -> Vec<Vec<f32>> {
+        let mut out = Vec::with_capacity(self.layers.len() + 1);
+        out.push(self.normalise(features));
         for l in &self.layers {
-            let mut y = l.bias.clone();
-            for (o, yo) in y.iter_mut().enumerate() {
-                let row = &l.weights[o * l.inputs..(o + 1) * l.inputs];
-                *yo += row.iter().zip(&a).map(|(w, x)| w * x).sum::<f32>();
-                if l.relu {
-                    *yo = yo.max(0.0);
-                }
-            }
-            a = y;
+            let next = out.last().map(|a| l.forward(a)).unwrap_or_default();
+            out.push(next);
         }
-        a[0]
+        out
+    }
+
+    /// The pre-sigmoid output for one raw feature vector.
+    pub fn logit(&self, features: &[f32]) -> f32 {
+        let a = self
+            .layers
+            .iter()
+            .fold(self.normalise(features), |a, l| l.forward(&a));
+        a.first().copied().unwrap_or(f32::NAN)
     }
 
     /// The predicted cost for one raw feature vector.

@@ -192,41 +192,18 @@ pub fn quantise<I: AsRef<[f32]>>(
         });
     }
     let dim = float.input_dim();
-    // Float activations of every tensor over the calibration set: [tensor][sample][channel].
-    let mut acts: Vec<Vec<Vec<f32>>> = vec![Vec::with_capacity(calibration.len())];
+    // Float activations of every tensor but the logit over the calibration
+    // set: [tensor][sample][channel].
+    let mut acts: Vec<Vec<Vec<f32>>> =
+        vec![Vec::with_capacity(calibration.len()); float.layers.len()];
     for (i, x) in calibration.iter().enumerate() {
         let x = x.as_ref();
         if x.len() < dim || !x[..dim].iter().all(|v| v.is_finite()) {
             return Err(QuantiseError::NotFinite(format!("calibration sample {i}")));
         }
-        let z: Vec<f32> = (0..dim)
-            .map(|j| (x[j] - float.input_offset[j]) * float.input_scale[j])
-            .collect();
-        acts[0].push(z);
-    }
-    for l in &float.layers[..float.layers.len() - 1] {
-        let next: Vec<Vec<f32>> = acts
-            .last()
-            .map(|prev| {
-                prev.iter()
-                    .map(|a| {
-                        (0..l.outputs)
-                            .map(|o| {
-                                let row = &l.weights[o * l.inputs..(o + 1) * l.inputs];
-                                let y =
-                                    l.bias[o] + row.iter().zip(a).map(|(w, x)| w * x).sum::<f32>();
-                                if l.relu {
-                                    y.max(0.0)
-                                } else {
-                                    y
-                                }
-                            })
-                            .collect()
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        acts.push(next);
+        for (t, a) in acts.iter_mut().zip(float.activations(&x[..dim])) {
+            t.push(a);
+        }
     }
     let range = |t: &Vec<Vec<f32>>| {
         t.iter()
