@@ -393,6 +393,12 @@ pub struct DatasetOptions {
     pub out: PathBuf,
     /// Turn rates Ω to condition on (each pair draws one uniformly).
     pub turn_rates: Vec<f32>,
+    /// The pendulum's shoulder torque bounds to condition on, N·m (each
+    /// labelling root draws one uniformly).
+    pub torque1_limits: Vec<f32>,
+    /// The pendulum's elbow torque bounds to condition on, N·m (drawn
+    /// independently of the shoulder's).
+    pub torque2_limits: Vec<f32>,
     /// Seed; the same seed gives the same file.
     pub seed: u64,
     /// The pair distribution (exact labels; the other sources use its
@@ -410,6 +416,8 @@ impl Default for DatasetOptions {
             samples: 200_000,
             out: PathBuf::from("dubins.csv"),
             turn_rates: default_turn_rates(),
+            torque1_limits: vec![planner_labels::pendulum_label_params().torque1_max],
+            torque2_limits: vec![planner_labels::pendulum_label_params().torque2_max],
             seed: 1,
             sampling: PairSampling::default(),
             labels: None,
@@ -746,6 +754,9 @@ pub fn generate(opts: &DatasetOptions, progress: bool) -> anyhow::Result<Dataset
         );
     }
     let source = opts.labels.unwrap_or(LabelSource::default_for(system));
+    if system == DoublePendulum::NAME {
+        check_torques(opts)?;
+    }
     match (system, source) {
         (_, LabelSource::Planner) => return generate_search(opts, system, progress, t0),
         (s, LabelSource::Exact) if s != DubinsCar::NAME => {
@@ -868,12 +879,10 @@ pub fn generate_search(
                 pb,
             )
         } else {
-            let p = planner_labels::pendulum_label_params();
+            let (t1, t2) = (&opts.torque1_limits, &opts.torque2_limits);
             planner_labels::search_labels(
                 sopts,
-                |_, rng| {
-                    planner_labels::pendulum_search_problem(&[p.torque1_max], &[p.torque2_max], rng)
-                },
+                |_, rng| planner_labels::pendulum_search_problem(t1, t2, rng),
                 pb,
             )
         }
@@ -971,14 +980,44 @@ pub fn generate_pendulum(
     progress: bool,
     t0: std::time::Instant,
 ) -> anyhow::Result<DatasetSummary> {
+    let (t1, t2) = (&opts.torque1_limits, &opts.torque2_limits);
+    // One torque pair draws nothing, so the default file is the one made
+    // before the torques could vary.
+    let fixed = match (t1.as_slice(), t2.as_slice()) {
+        (&[a], &[b]) => Some(PendulumParams {
+            torque1_max: a,
+            torque2_max: b,
+            ..planner_labels::pendulum_label_params()
+        }),
+        _ => None,
+    };
     let table = tree_label_set(
         opts,
         progress,
         "pendulum",
         PENDULUM_LABEL_ITERATIONS,
-        |_, rng| planner_labels::pendulum_label_problem(rng),
+        |_, rng| match fixed {
+            Some(p) => planner_labels::pendulum_problem_with(p, rng),
+            None => planner_labels::pendulum_search_problem(t1, t2, rng),
+        },
     )?;
     save_and_summarise(&table, &opts.out, 0, t0)
+}
+
+/// Refuses empty, non-positive or non-finite pendulum torque lists.
+fn check_torques(opts: &DatasetOptions) -> anyhow::Result<()> {
+    for (name, list) in [
+        ("--torques1", &opts.torque1_limits),
+        ("--torques2", &opts.torque2_limits),
+    ] {
+        if list.is_empty() {
+            bail!("{name}: at least one torque bound is needed");
+        }
+        if let Some(t) = list.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+            bail!("{name}: torque bounds must be positive numbers of N·m, got {t}");
+        }
+    }
+    Ok(())
 }
 
 /// The first `opts.samples` root pairs of obstacle-free RRT runs (best-of-4

@@ -375,6 +375,14 @@ struct DatasetArgs {
     /// trailer's `planner` labels) [default: 15 values in [0.5, π]].
     #[arg(long, value_delimiter = ',', value_name = "LIST")]
     turn_rates: Vec<f32>,
+    /// The pendulum's shoulder torque bounds to condition on, N·m, comma
+    /// separated; each labelling root draws one [default: 10, the scene's].
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    torques1: Vec<f32>,
+    /// The pendulum's elbow torque bounds, drawn independently of the
+    /// shoulder's [default: 5].
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    torques2: Vec<f32>,
     /// Seed (the same seed gives the same file, whatever the thread count).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -402,6 +410,16 @@ fn make_dataset(a: DatasetArgs) -> Result<()> {
             dataset::default_turn_rates()
         } else {
             a.turn_rates
+        },
+        torque1_limits: if a.torques1.is_empty() {
+            DatasetOptions::default().torque1_limits
+        } else {
+            a.torques1
+        },
+        torque2_limits: if a.torques2.is_empty() {
+            DatasetOptions::default().torque2_limits
+        } else {
+            a.torques2
         },
         seed: a.seed,
         sampling: PairSampling {

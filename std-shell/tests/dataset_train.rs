@@ -389,3 +389,60 @@ fn pendulum_bound_never_exceeds_a_planner_label() {
     dataset::generate(&opts, false).unwrap();
     check(&load(&out).unwrap(), "tree labels");
 }
+
+/// `--torques1` / `--torques2` reach the pendulum's labelling runs: every
+/// row carries one of the listed bounds, each listed bound occurs, and
+/// lists that are empty or not positive are refused with the option named.
+#[test]
+fn pendulum_torque_lists_reach_the_labels() {
+    use l4kde_core::system::pendulum::DoublePendulum;
+    let torques_of = |table: &Table| {
+        let w = DoublePendulum::columns().len();
+        let mut seen: Vec<(f32, f32)> = (0..table.rows())
+            .map(|i| {
+                let (sys, _, _) = DoublePendulum::from_row(&table.row(i)[..w]).unwrap();
+                (sys.params().torque1_max, sys.params().torque2_max)
+            })
+            .collect();
+        seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        seen.dedup();
+        seen
+    };
+    let out = temp("pendulum_torques.csv");
+    let opts = DatasetOptions {
+        system: "double-pendulum".into(),
+        samples: 6000,
+        out: out.clone(),
+        labels: Some(dataset::LabelSource::Tree),
+        torque1_limits: vec![6.0, 12.0],
+        torque2_limits: vec![3.0],
+        ..DatasetOptions::default()
+    };
+    dataset::generate(&opts, false).unwrap();
+    assert_eq!(
+        torques_of(&load(&out).unwrap()),
+        vec![(6.0, 3.0), (12.0, 3.0)]
+    );
+    // The default is the scene's pair only.
+    let opts = DatasetOptions {
+        samples: 1000,
+        torque1_limits: DatasetOptions::default().torque1_limits,
+        torque2_limits: DatasetOptions::default().torque2_limits,
+        ..opts
+    };
+    dataset::generate(&opts, false).unwrap();
+    assert_eq!(torques_of(&load(&out).unwrap()), vec![(10.0, 5.0)]);
+    for (t1, t2, name) in [
+        (vec![], vec![5.0], "--torques1"),
+        (vec![10.0], vec![-1.0], "--torques2"),
+        (vec![f32::NAN], vec![5.0], "--torques1"),
+    ] {
+        let bad = DatasetOptions {
+            torque1_limits: t1,
+            torque2_limits: t2,
+            ..opts.clone()
+        };
+        let e = dataset::generate(&bad, false).unwrap_err().to_string();
+        assert!(e.contains(name), "{e}");
+    }
+}

@@ -638,8 +638,9 @@ pub fn pendulum_search_problem(
 }
 
 /// An obstacle-free pendulum problem with `params`: the start uniform over
-/// the state space, the goal just below full reach.
-fn pendulum_problem_with(
+/// the state space, the goal just below full reach ([`pendulum_label_problem`]
+/// with other parameters).
+pub fn pendulum_problem_with(
     params: PendulumParams,
     rng: &mut Rng,
 ) -> anyhow::Result<Problem<'static, DoublePendulum>> {
