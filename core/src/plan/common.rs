@@ -213,6 +213,16 @@ const STEP_SAMPLES: usize = 63;
 /// Returns 0 when no motion leaves the start.
 pub fn typical_step<S: System>(problem: &Problem<'_, S>) -> f32 {
     let sys = problem.system();
+    typical_step_by(problem, |a, b| sys.distance(a, b))
+}
+
+/// [`typical_step`] under another measure of `start → end of the motion`
+/// (a selector's score, for example), on the same motions.
+pub fn typical_step_by<S: System>(
+    problem: &Problem<'_, S>,
+    mut measure: impl FnMut(&S::State, &S::State) -> f32,
+) -> f32 {
+    let sys = problem.system();
     let dt = problem.propagation().step;
     let mut rng = Rng::seed(0x5157_5445_5053);
     let mut d = [0.0f32; STEP_SAMPLES];
@@ -224,11 +234,9 @@ pub fn typical_step<S: System>(problem: &Problem<'_, S>) -> f32 {
             x = sys.step(&x, &u, dt);
             sys.normalize(&mut x);
         }
-        let dist = sys.distance(problem.start(), &x);
-        *slot = if dist.is_finite() { dist } else { 0.0 };
+        *slot = measure(problem.start(), &x);
     }
-    d.sort_unstable_by(f32::total_cmp);
-    d[STEP_SAMPLES / 2]
+    finite_median(d)
 }
 
 /// The median baseline-metric distance between two states drawn
@@ -241,13 +249,31 @@ pub fn typical_step<S: System>(problem: &Problem<'_, S>) -> f32 {
 /// 0 when no distance is finite.
 pub fn typical_separation<S: System>(problem: &Problem<'_, S>) -> f32 {
     let sys = problem.system();
+    typical_separation_by(problem, |a, b| sys.distance(a, b))
+}
+
+/// [`typical_separation`] under another measure of `a → b`, on the same pairs.
+pub fn typical_separation_by<S: System>(
+    problem: &Problem<'_, S>,
+    mut measure: impl FnMut(&S::State, &S::State) -> f32,
+) -> f32 {
+    let sys = problem.system();
     let mut rng = Rng::seed(0x5345_5041);
     let mut d = [0.0f32; STEP_SAMPLES];
     for slot in d.iter_mut() {
         let a = sys.sample_state(problem.world(), &mut rng);
         let b = sys.sample_state(problem.world(), &mut rng);
-        let dist = sys.distance(&a, &b);
-        *slot = if dist.is_finite() { dist } else { 0.0 };
+        *slot = measure(&a, &b);
+    }
+    finite_median(d)
+}
+
+/// The median of the samples, a non-finite one counting as 0.
+fn finite_median(mut d: [f32; STEP_SAMPLES]) -> f32 {
+    for v in d.iter_mut() {
+        if !v.is_finite() {
+            *v = 0.0;
+        }
     }
     d.sort_unstable_by(f32::total_cmp);
     d[STEP_SAMPLES / 2]
