@@ -155,6 +155,23 @@ fn box_bounds_never_exceed_the_bound_of_a_point_in_the_box() {
     eprintln!("trailer: mean box/point bound {r:.3}");
 }
 
+/// The batched bounds of `from` to `to` equal the single ones bit for
+/// bit, prepared and not.
+fn check_batched_bounds<S: System>(sys: &S, from: &[S::State], to: &S::State)
+where
+    S::State: core::fmt::Debug,
+{
+    let pf: Vec<_> = from.iter().map(|x| sys.prepare(x)).collect();
+    let pt = sys.prepare(to);
+    let mut out = vec![f32::NAN; from.len()];
+    sys.time_lower_bounds_prepared(from, &pf, to, &pt, &mut out);
+    for ((x, p), o) in from.iter().zip(&pf).zip(&out) {
+        let single = sys.time_lower_bound_prepared(x, p, to, &pt);
+        assert_eq!(o.to_bits(), single.to_bits(), "{x:?} → {to:?}");
+        assert_eq!(single.to_bits(), sys.time_lower_bound(x, to).to_bits());
+    }
+}
+
 #[test]
 fn batched_dubins_bounds_equal_single_ones_bit_for_bit() {
     // The four-lane (SSE2 on x86-64) bound must give the scalar bits for
@@ -178,15 +195,7 @@ fn batched_dubins_bounds_equal_single_ones_bit_for_bit() {
                 let k = rng.below(n as u32) as usize;
                 from[k][rng.below(3) as usize] = specials[rng.below(7) as usize];
             }
-            let pf: Vec<_> = from.iter().map(|x| car.prepare(x)).collect();
-            let pt = car.prepare(&to);
-            let mut out = vec![f32::NAN; n];
-            car.time_lower_bounds_prepared(&from, &pf, &to, &pt, &mut out);
-            for ((x, p), o) in from.iter().zip(&pf).zip(&out) {
-                let single = car.time_lower_bound_prepared(x, p, &to, &pt);
-                assert_eq!(o.to_bits(), single.to_bits(), "{x:?} → {to:?}");
-                assert_eq!(single.to_bits(), car.time_lower_bound(x, &to).to_bits());
-            }
+            check_batched_bounds(&car, &from, &to);
         }
     }
 }
@@ -319,15 +328,7 @@ fn batched_trailer_bounds_equal_single_ones_bit_for_bit() {
                 let k = rng.below(n as u32) as usize;
                 from[k][rng.below(4) as usize] = specials[rng.below(7) as usize];
             }
-            let pf: Vec<_> = from.iter().map(|x| t.prepare(x)).collect();
-            let pt = t.prepare(&to);
-            let mut out = vec![f32::NAN; n];
-            t.time_lower_bounds_prepared(&from, &pf, &to, &pt, &mut out);
-            for ((x, p), o) in from.iter().zip(&pf).zip(&out) {
-                let single = t.time_lower_bound_prepared(x, p, &to, &pt);
-                assert_eq!(o.to_bits(), single.to_bits(), "{x:?} → {to:?}");
-                assert_eq!(single.to_bits(), t.time_lower_bound(x, &to).to_bits());
-            }
+            check_batched_bounds(&t, &from, &to);
         }
     }
 }
@@ -400,4 +401,57 @@ fn trailer_bound_never_exceeds_the_cost_of_a_planned_motion() {
         new > old,
         "the tractor's Dubins bound is tighter: {old} → {new}"
     );
+}
+
+#[test]
+fn batched_pendulum_bounds_equal_single_ones_bit_for_bit() {
+    use l4kde_core::system::pendulum::{DoublePendulum, PendulumModel, PendulumParams};
+    let mut rng = Rng::seed(41);
+    let specials = [
+        0.0f32,
+        -0.0,
+        1e-30,
+        -1e-30,
+        1e30,
+        -1e30,
+        f32::MAX,
+        f32::INFINITY,
+        -f32::INFINITY,
+        f32::NAN,
+        core::f32::consts::PI,
+        -core::f32::consts::PI,
+    ];
+    for model in [PendulumModel::Paper, PendulumModel::Coupled] {
+        let p = DoublePendulum::new(PendulumParams {
+            model,
+            ..PendulumParams::default()
+        })
+        .unwrap();
+        let w = p.params().velocity_max;
+        let state = |rng: &mut Rng, span: f32| {
+            [
+                rng.range(-span, span),
+                rng.range(-w, w),
+                rng.range(-span, span),
+                rng.range(-w, w),
+            ]
+        };
+        for round in 0..4000 {
+            let n = 1 + round % 23;
+            let span = [0.01, 1.0, core::f32::consts::PI, 1e3][round % 4];
+            let to = state(&mut rng, span);
+            let mut from: Vec<[f32; 4]> = (0..n).map(|_| state(&mut rng, span)).collect();
+            if round % 3 == 0 {
+                from[0] = to;
+                from[n - 1][1] = to[1];
+                let k = rng.below(n as u32) as usize;
+                from[k][rng.below(4) as usize] = specials[rng.below(12) as usize];
+            }
+            check_batched_bounds(&p, &from, &to);
+            for x in &from {
+                let single = p.time_lower_bound(x, &to);
+                assert!(single >= 0.0, "{x:?} → {to:?}: {single}");
+            }
+        }
+    }
 }

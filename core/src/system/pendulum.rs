@@ -181,6 +181,7 @@
 
 use super::dubins::{check, ParamError};
 use super::{angle_gap, interval_gap, rk4, System};
+use crate::lanes::{F32x4, Lanes};
 use crate::math::{angle_diff, cos, sin, wrap_angle};
 use crate::problem::Propagation;
 use crate::rng::Rng;
@@ -304,25 +305,81 @@ const JOINT_BOUND_SAFETY: f32 = 0.99;
 
 /// `τ(d, v0, v1)`: the least time of `ẍ = u`, `|u| ≤ a`, `|ẋ| ≤ w` from
 /// `(0, v0)` to `(d, v1)` (module docs, *Time between two states*).
+#[cfg(test)]
 fn joint_time(d: f32, v0: f32, v1: f32, a: f32, w: f32) -> f32 {
+    joint_time_lanes(d, v0, v1, a, w)
+}
+
+/// [`joint_time`] on [`Lanes`]: the same operations in the same order,
+/// its branches as selects.
+#[inline(always)]
+fn joint_time_lanes<V: Lanes>(d: V, v0: V, v1: V, a: V, w: V) -> V {
+    let c = V::splat;
     let t0 = (v1 - v0).abs() / a;
-    let d0 = 0.5 * (v0 + v1) * t0;
+    let d0 = c(0.5) * (v0 + v1) * t0;
     // At `d = d0` the least time is `t0`, but just above it (when the rate
     // is negative throughout) it jumps: near `d0`, where rounding could put
     // `d` on the wrong side, answer `t0`, which is always a bound.
-    if (d - d0).abs() <= 1e-4 * (1.0 + d0.abs()) {
-        return t0;
-    }
+    let near = (c(1e-4) * (c(1.0) + d0.abs())).ge((d - d0).abs());
     // Mirror so that the displacement is at least the straight change's.
-    let (d, v0, v1) = if d >= d0 { (d, v0, v1) } else { (-d, -v0, -v1) };
-    let peak2 = (0.5 * (2.0 * a * d + v0 * v0 + v1 * v1)).max(0.0);
-    let vp = libm::sqrtf(peak2);
-    let t = if vp <= w {
-        (2.0 * vp - v0 - v1) / a
-    } else {
-        (2.0 * w - v0 - v1) / a + (d - (2.0 * w * w - v0 * v0 - v1 * v1) / (2.0 * a)) / w
-    };
-    t.max(t0)
+    let ahead = d.ge(d0);
+    let (d, v0, v1) = (
+        V::select(ahead, d, -d),
+        V::select(ahead, v0, -v0),
+        V::select(ahead, v1, -v1),
+    );
+    let peak2 = max_num(c(0.5) * (c(2.0) * a * d + v0 * v0 + v1 * v1), c(0.0));
+    let vp = peak2.sqrt();
+    let t = V::select(
+        w.ge(vp),
+        (c(2.0) * vp - v0 - v1) / a,
+        (c(2.0) * w - v0 - v1) / a + (d - (c(2.0) * w * w - v0 * v0 - v1 * v1) / (c(2.0) * a)) / w,
+    );
+    V::select(near, t0, max_num(t, t0))
+}
+
+/// `f32::max` on lanes: the larger, or the number when one is NaN.
+#[inline(always)]
+fn max_num<V: Lanes>(a: V, b: V) -> V {
+    V::select(b.is_nan(), a, a.max(b))
+}
+
+/// `f32::min` on lanes: the smaller, or the number when one is NaN.
+#[inline(always)]
+fn min_num<V: Lanes>(a: V, b: V) -> V {
+    V::select(b.is_nan(), a, a.min(b))
+}
+
+/// Per lane, whether `x` is finite (`|x| < ∞` is false for NaN too).
+#[inline(always)]
+fn finite<V: Lanes>(x: V) -> V::Mask {
+    x.abs().lt(V::splat(f32::INFINITY))
+}
+
+/// `floor` on lanes, exact: the value of `libm::floorf` for every input,
+/// signed zeros included. Below 2²³ in magnitude, `(|x| + 2²³) − 2²³` is
+/// `|x|` rounded to an integer (the sum's spacing is 1), off by at most
+/// one from the floor, which the comparison corrects; at or above 2²³
+/// (and for infinities) every `f32` is already an integer.
+#[inline(always)]
+fn floor_lanes<V: Lanes>(x: V) -> V {
+    let c = V::splat;
+    const INTEGRAL: f32 = 8_388_608.0;
+    let r = (x.abs() + c(INTEGRAL)) - c(INTEGRAL);
+    let t = V::select(x.lt(c(0.0)), -r, r);
+    let f = V::select(t.gt(x), t - c(1.0), t);
+    let whole = x.abs().ge(c(INTEGRAL));
+    V::select(whole, x, V::select(x.eq(c(0.0)), x, f))
+}
+
+/// [`wrap_angle`] on lanes (its same operations, branches as selects).
+#[inline(always)]
+fn wrap_lanes<V: Lanes>(a: V) -> V {
+    let c = V::splat;
+    let tau = c(crate::math::TAU);
+    let w = a - tau * floor_lanes((a + c(PI)) / tau);
+    let w = V::select(w.ge(c(PI)), w - tau, V::select(w.lt(c(-PI)), w + tau, w));
+    V::select(a.ge(c(-PI)), V::select(a.lt(c(PI)), a, w), w)
 }
 
 /// The least `T` with `∫₀ᵀ min(w, v + a s) ds ≥ d` (`d ≥ 0`): a double
@@ -387,23 +444,23 @@ fn box_joint_time(
 }
 
 /// The least [`joint_time`] over the turns `d = delta + 2πk`: at one of the
-/// three candidates nearest the straight change's displacement.
-fn joint_time_over_turns(delta: f32, v0: f32, v1: f32, a: f32, w: f32) -> f32 {
-    const TAU: f32 = 2.0 * PI;
-    let d0 = 0.5 * (v0 + v1) * (v1 - v0).abs() / a;
-    let k = libm::floorf((d0 - delta) / TAU);
-    if !k.is_finite() {
-        return 0.0;
-    }
-    let lo = delta + k * TAU;
-    let t = joint_time(lo, v0, v1, a, w)
-        .min(joint_time(lo + TAU, v0, v1, a, w))
-        .min(joint_time(lo - TAU, v0, v1, a, w));
-    if t.is_finite() {
-        t
-    } else {
-        0.0
-    }
+/// three candidates nearest the straight change's displacement; 0 when
+/// that is not finite. On [`Lanes`], branches as selects.
+#[inline(always)]
+fn joint_time_over_turns<V: Lanes>(delta: V, v0: V, v1: V, a: V, w: V) -> V {
+    let c = V::splat;
+    let tau = c(2.0 * PI);
+    let d0 = c(0.5) * (v0 + v1) * (v1 - v0).abs() / a;
+    let k = floor_lanes((d0 - delta) / tau);
+    let lo = delta + k * tau;
+    let t = min_num(
+        min_num(
+            joint_time_lanes(lo, v0, v1, a, w),
+            joint_time_lanes(lo + tau, v0, v1, a, w),
+        ),
+        joint_time_lanes(lo - tau, v0, v1, a, w),
+    );
+    V::select(finite(k), V::select(finite(t), t, c(0.0)), c(0.0))
 }
 
 /// The double pendulum (see the module docs).
@@ -454,6 +511,27 @@ fn acceleration_bounds(p: &PendulumParams) -> [f32; 2] {
 }
 
 impl DoublePendulum {
+    /// [`System::time_lower_bound`] from the nodes `a` (one coordinate per
+    /// array, a node per lane) to `b`, on [`Lanes`].
+    #[inline(always)]
+    fn time_lower_bound_lanes<V: Lanes>(&self, a: [V; 4], b: &[f32; 4]) -> V {
+        let c = V::splat;
+        let w = c(self.params.velocity_max);
+        let (acc1, acc2) = (c(self.accel[0]), c(self.accel[1]));
+        let (b0, b1, b2, b3) = (c(b[0]), c(b[1]), c(b[2]), c(b[3]));
+        let d1 = wrap_lanes(b0 - a[0]);
+        let d2 = wrap_lanes(b2 - a[2]);
+        let t_angle = max_num(d1.abs(), d2.abs()) / w;
+        let t_rate = max_num((b1 - a[1]).abs() / acc1, (b3 - a[3]).abs() / acc2);
+        let crude = max_num(t_angle, t_rate);
+        let tau = max_num(
+            joint_time_over_turns(d1, a[1], b1, acc1, w),
+            joint_time_over_turns(d2, a[3], b3, acc2, w),
+        );
+        let t = max_num(crude, c(JOINT_BOUND_SAFETY) * tau);
+        V::select(t.is_nan(), c(0.0), t)
+    }
+
     /// A pendulum with validated parameters; the error names the bad field.
     pub fn new(params: PendulumParams) -> Result<Self, ParamError> {
         let p = params;
@@ -876,19 +954,31 @@ impl System for DoublePendulum {
     /// The double-integrator bound of the module docs (*Time between two
     /// states*).
     fn time_lower_bound(&self, a: &[f32; 4], b: &[f32; 4]) -> f32 {
-        let w = self.params.velocity_max;
-        let d1 = angle_diff(b[0], a[0]);
-        let d2 = angle_diff(b[2], a[2]);
-        let t_angle = d1.abs().max(d2.abs()) / w;
-        let t_rate = ((b[1] - a[1]).abs() / self.accel[0]).max((b[3] - a[3]).abs() / self.accel[1]);
-        let crude = t_angle.max(t_rate);
-        let tau = joint_time_over_turns(d1, a[1], b[1], self.accel[0], w)
-            .max(joint_time_over_turns(d2, a[3], b[3], self.accel[1], w));
-        let t = crude.max(JOINT_BOUND_SAFETY * tau);
-        if t.is_nan() {
-            0.0
-        } else {
-            t
+        self.time_lower_bound_lanes([a[0], a[1], a[2], a[3]], b)
+    }
+
+    /// [`System::time_lower_bound`] four nodes at a time on
+    /// [`F32x4`](crate::lanes::F32x4): the same bits.
+    fn time_lower_bounds_prepared(
+        &self,
+        from: &[[f32; 4]],
+        pf: &[super::Prepared],
+        to: &[f32; 4],
+        _pt: &super::Prepared,
+        out: &mut [f32],
+    ) {
+        let n = from.len().min(pf.len()).min(out.len());
+        for (xs, os) in from[..n].chunks(4).zip(out[..n].chunks_mut(4)) {
+            let mut lanes = [[0.0f32; 4]; 4];
+            for (k, x) in xs.iter().enumerate() {
+                for (lane, v) in lanes.iter_mut().zip(x) {
+                    lane[k] = *v;
+                }
+            }
+            let t = self
+                .time_lower_bound_lanes(lanes.map(F32x4::from_array), to)
+                .to_array();
+            os.copy_from_slice(&t[..os.len()]);
         }
     }
 
@@ -946,6 +1036,44 @@ impl System for DoublePendulum {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lane_floor_and_wrap_are_libms_bit_for_bit() {
+        let mut rng = Rng::seed(3);
+        let specials = [
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -2.5,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            16_777_217.0,
+            1e-38,
+            -1e-38,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            PI,
+            -PI,
+        ];
+        let randoms = (0..200_000).map(|i| {
+            let span = [1.0f32, 10.0, 1e4, 1e8][i % 4];
+            rng.range(-span, span)
+        });
+        for x in specials.into_iter().chain(randoms) {
+            assert_eq!(
+                floor_lanes(x).to_bits(),
+                libm::floorf(x).to_bits(),
+                "floor {x}"
+            );
+            assert_eq!(wrap_lanes(x).to_bits(), wrap_angle(x).to_bits(), "wrap {x}");
+        }
+        assert!(floor_lanes(f32::NAN).is_nan() && wrap_lanes(f32::NAN).is_nan());
+    }
 
     #[test]
     fn hanging_still_is_an_equilibrium() {
