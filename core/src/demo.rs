@@ -602,13 +602,24 @@ pub fn run_demo(run: &DemoRun, storage: &mut DemoStorage) -> Result<DemoResult, 
         // states it bounds as it goes (the same bits, more work).
         DemoPlanner::Sst => {
             let (w, wi) = parts.sst().ok_or(DemoError::Unsupported)?;
-            let params = SstParams::for_problem(&problem);
+            let params = if learned {
+                SstParams::for_time_scores(&problem)
+            } else {
+                SstParams::for_problem(&problem)
+            };
             let mut p = Sst::indexed(params, w, wi, metric).map_err(DemoError::Index)?;
             plan(run, &problem, &mut p, nodes, tree_index, None)
         }
         DemoPlanner::SstStar => {
             let (w, wi) = parts.sst().ok_or(DemoError::Unsupported)?;
-            let params = SstStarParams::for_problem(&problem);
+            let params = if learned {
+                SstStarParams {
+                    sst: SstParams::for_time_scores(&problem),
+                    ..SstStarParams::default()
+                }
+            } else {
+                SstStarParams::for_problem(&problem)
+            };
             let mut p = SstStar::indexed(params, w, wi, metric).map_err(DemoError::Index)?;
             plan(run, &problem, &mut p, nodes, tree_index, None)
         }

@@ -36,10 +36,13 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
     let (l, d) = (typical_step(p), typical_separation(p));
     let ls = typical_step_by(p, &mut score);
     let ds = typical_separation_by(p, &mut score);
+    let bound = |a: &S::State, b: &S::State| sys.time_lower_bound(a, b);
+    let (lb, db) = (typical_step_by(p, bound), typical_separation_by(p, bound));
     println!(
-        "| {name} | {l:.3} | {d:.3} | {:.3} | {ls:.3} | {ds:.3} | {:.3} |",
+        "| {name} | {l:.3} | {d:.3} | {:.3} | {ls:.3} | {ds:.3} | {:.3} | {lb:.3} | {db:.3} | {:.3} |",
         (4.0 * l).min(d / 4.0),
-        (4.0 * ls).min(ds / 4.0)
+        (4.0 * ls).min(ds / 4.0),
+        (4.0 * lb).min(db / 4.0)
     );
 }
 

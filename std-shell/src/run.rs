@@ -17,7 +17,7 @@
 //! [`PLANNERS`] / [`SELECTORS`]. Planner parameters are the planner's own
 //! serde parameter struct, set by name (see [`crate::params`]): the
 //! planner's defaults (for SST and SST\*, the radii of
-//! `SstParams::for_problem`), then the scene's `[planner]` values, then
+//! `SstParams::for_selector`: in seconds for a time-valued selector), then the scene's `[planner]` values, then
 //! `--param name=value`.
 //!
 //! What a system offers besides its dynamics (a compiled-in network, an
@@ -954,7 +954,7 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
             execute(problem, AoRrt::new(p), selector, ctx)
         }
         "sst" => {
-            let p = ctx.planner_params(SstParams::for_problem(problem), check_sst)?;
+            let p = ctx.planner_params(SstParams::for_selector(problem, selector), check_sst)?;
             let mut w = WitnessBuffers::for_capacity(capacity)?;
             let (slots, index) = w.parts();
             let sst = Sst::indexed(p, slots, index, Metric::of(problem.system()))
@@ -962,7 +962,10 @@ fn with_planner<S: ShellSystem, Sel: NodeSelector<S>>(
             execute(problem, sst, selector, ctx)
         }
         "sst-star" => {
-            let p = ctx.planner_params(SstStarParams::for_problem(problem), check_sst_star)?;
+            let p = ctx.planner_params(
+                SstStarParams::for_selector(problem, selector),
+                check_sst_star,
+            )?;
             let mut w = WitnessBuffers::for_capacity(capacity)?;
             let (slots, index) = w.parts();
             let sst = SstStar::indexed(p, slots, index, Metric::of(problem.system()))

@@ -86,7 +86,8 @@
 //! ```
 
 use super::common::{
-    cut_leaf, goal_lower_bound, grow, plant, typical_separation, typical_step, Run,
+    cut_leaf, goal_lower_bound, grow, plant, typical_separation, typical_separation_by,
+    typical_step, typical_step_by, Run,
 };
 use super::{Monitor, Planner, Report, Status};
 use crate::index::{IndexError, IndexStorage, KdIndex, Metric, PointSource};
@@ -331,6 +332,55 @@ impl SstParams {
             ..SstParams::default()
         }
     }
+
+    /// [`SstParams::for_problem`] for a selector whose scores are
+    /// durations ([`NodeSelector::scores_time`]): the witness radius stays
+    /// in the baseline metric, where witnesses live, and the selection
+    /// radius, compared with the selector's scores, is the same rule in
+    /// seconds, `δ_BN = min(4·L_t, D_t/4)`, with `L_t` and `D_t` the medians
+    /// of [`System::time_lower_bound`] over the same random motions and
+    /// pairs ([`typical_step_by`], [`typical_separation_by`]).
+    ///
+    /// The bound, not the selector's own scores, because it is one
+    /// physical quantity for every time-valued selector (learned or exact)
+    /// and a network need not resolve short hops: the car's network scores
+    /// one random motion from the start at a median 12.2 s where the exact
+    /// time is 0.35 s (Ω = 0.5; `cargo run --release -p l4kde --example
+    /// typical_step`). Measured (20 seeds, learned selector): on the
+    /// pendulum scene δ_BN goes from 0.86 to 0.20 s and SST's median time
+    /// to a first solution from 0.024 to 0.011 s (nodes scored per query
+    /// 50.5 → 18); on the car and trailer scenes it changes by 2–13 %,
+    /// where learned SST's ball is nearly always empty (identical runs).
+    ///
+    /// Falls back to [`SstParams::for_problem`] when `L_t` or `D_t` is not
+    /// a positive number.
+    pub fn for_time_scores<S: System>(problem: &Problem<'_, S>) -> Self {
+        let metric = SstParams::for_problem(problem);
+        let sys = problem.system();
+        let bound = |a: &S::State, b: &S::State| sys.time_lower_bound(a, b);
+        let l = typical_step_by(problem, bound);
+        let d = typical_separation_by(problem, bound);
+        if !(l > 0.0 && l.is_finite() && d > 0.0 && d.is_finite()) {
+            return metric;
+        }
+        SstParams {
+            selection_radius: (4.0 * l).min(0.25 * d),
+            ..metric
+        }
+    }
+
+    /// [`SstParams::for_time_scores`] when `selector` scores durations,
+    /// else [`SstParams::for_problem`].
+    pub fn for_selector<S: System, Sel: NodeSelector<S>>(
+        problem: &Problem<'_, S>,
+        selector: &Sel,
+    ) -> Self {
+        if selector.scores_time() {
+            SstParams::for_time_scores(problem)
+        } else {
+            SstParams::for_problem(problem)
+        }
+    }
 }
 
 /// SST\*'s parameters.
@@ -359,6 +409,17 @@ impl SstStarParams {
     pub fn for_problem<S: System>(problem: &Problem<'_, S>) -> Self {
         SstStarParams {
             sst: SstParams::for_problem(problem),
+            ..SstStarParams::default()
+        }
+    }
+
+    /// [`SstParams::for_selector`] for the first batch, default ξ and N₀.
+    pub fn for_selector<S: System, Sel: NodeSelector<S>>(
+        problem: &Problem<'_, S>,
+        selector: &Sel,
+    ) -> Self {
+        SstStarParams {
+            sst: SstParams::for_selector(problem, selector),
             ..SstStarParams::default()
         }
     }

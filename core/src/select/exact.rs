@@ -102,6 +102,11 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         "exact"
     }
 
+    /// Predicted / exact durations, s.
+    fn scores_time(&self) -> bool {
+        true
+    }
+
     fn score_batch(&mut self, car: &DubinsCar, from: &[[f32; 3]], to: &[f32; 3], out: &mut [f32]) {
         for (o, x) in out.iter_mut().zip(from) {
             *o = dubins_time(car, x, to);

@@ -206,6 +206,10 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
         self.scorer.name()
     }
 
+    fn scores_time(&self) -> bool {
+        self.scorer.scores_time()
+    }
+
     fn stats(&self) -> SelectionStats {
         SelectionStats {
             queries: self.queries,

@@ -144,6 +144,11 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         "learned"
     }
 
+    /// Predicted / exact durations, s.
+    fn scores_time(&self) -> bool {
+        true
+    }
+
     /// Prepares each state and the target, then
     /// [`TransitionScorer::score_prepared`].
     fn score_batch(&mut self, system: &S, from: &[S::State], to: &S::State, out: &mut [f32]) {

@@ -113,6 +113,14 @@ pub trait TransitionScorer<S: System> {
     /// Short name (`"euclidean"`, `"learned"`, `"exact"`).
     fn name(&self) -> &'static str;
 
+    /// Whether the scores are durations in seconds (a learned or exact
+    /// transition cost) rather than baseline-metric distances: the units
+    /// of the radii that rules such as [`Rule::BestInBall`] compare scores
+    /// with. The default is `false`.
+    fn scores_time(&self) -> bool {
+        false
+    }
+
     /// `out[i]` ← score of going from `from[i]` to `to`. `out.len() == from.len()`.
     fn score_batch(&mut self, system: &S, from: &[S::State], to: &S::State, out: &mut [f32]);
 
@@ -238,6 +246,13 @@ pub trait NodeSelector<S: System> {
     /// The work done so far; zeros for a selector that does not count.
     fn stats(&self) -> SelectionStats {
         SelectionStats::default()
+    }
+
+    /// Whether the selector's scores, and so the radii its rules take, are
+    /// durations in seconds ([`TransitionScorer::scores_time`]) rather than
+    /// baseline-metric distances. The default is `false`.
+    fn scores_time(&self) -> bool {
+        false
     }
 
     /// Forgets every node (the planner is about to clear the tree).
@@ -450,6 +465,10 @@ impl<Sc> ScanSelector<Sc> {
 impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for ScanSelector<Sc> {
     fn name(&self) -> &'static str {
         self.scorer.name()
+    }
+
+    fn scores_time(&self) -> bool {
+        self.scorer.scores_time()
     }
 
     fn stats(&self) -> SelectionStats {

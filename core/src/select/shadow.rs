@@ -128,6 +128,10 @@ where
         self.reference.name()
     }
 
+    fn scores_time(&self) -> bool {
+        self.reference.scores_time()
+    }
+
     /// The reference's work (the shadow's is its own, `shadow.stats()`).
     fn stats(&self) -> SelectionStats {
         self.reference.stats()

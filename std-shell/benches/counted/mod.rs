@@ -32,6 +32,9 @@ impl<Sc: TransitionScorer<DubinsCar>> TransitionScorer<DubinsCar> for Counted<Sc
     fn name(&self) -> &'static str {
         self.inner.name()
     }
+    fn scores_time(&self) -> bool {
+        self.inner.scores_time()
+    }
     fn score_batch(&mut self, s: &DubinsCar, from: &[X], to: &X, out: &mut [f32]) {
         self.inner.score_batch(s, from, to, out)
     }
