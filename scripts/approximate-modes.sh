@@ -25,16 +25,9 @@ planners=${PLANNERS:-"rrt ao-rrt sst"}
 turn_rates=${TURN_RATES:-"0.5"}
 seeds=${SEEDS:-"1 2 3 4 5"}
 modes=${MODES:-"bounds:8 bounds:16 nearest:16"}
-l4kde=${L4KDE:-target/release/l4kde}
-if [[ -z ${L4KDE:-} ]]; then
-  cargo build --release -p l4kde
-fi
-
-mkdir -p "$out"
-runs="$out/runs.jsonl"
-: >"$runs"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+# shellcheck source=scripts/sweep-lib.sh
+source scripts/sweep-lib.sh
+sweep_init "$out"
 
 # one ROLE MODE SCENE PLANNER OMEGA SEED ARGS...: one run, appended to runs.jsonl.
 one() {
@@ -43,14 +36,7 @@ one() {
   "$l4kde" plan "std-shell/scenes/$scene.toml" --set "turn_rate=$omega" \
     --planner "$planner" --seed "$seed" --first-solution \
     --max-iterations 300000 --time-limit 60 --json "$tmp/r.json" "$@" >/dev/null
-  python3 - "$tmp/r.json" "$role" "$mode" "$omega" >>"$runs" <<'EOF'
-import json, sys
-r = json.load(open(sys.argv[1]))
-r["role"], r["mode"], r["turn_rate"] = sys.argv[2], sys.argv[3], float(sys.argv[4])
-for bulky in ("path", "progress", "improvements"):
-    r.pop(bulky, None)
-print(json.dumps(r))
-EOF
+  sweep_record "$tmp/r.json" "role=$role" "mode=$mode" "turn_rate=$omega"
 }
 
 total=0
