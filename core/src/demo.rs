@@ -613,10 +613,7 @@ pub fn run_demo(run: &DemoRun, storage: &mut DemoStorage) -> Result<DemoResult, 
         DemoPlanner::SstStar => {
             let (w, wi) = parts.sst().ok_or(DemoError::Unsupported)?;
             let params = if learned {
-                SstStarParams {
-                    sst: SstParams::for_time_scores(&problem),
-                    ..SstStarParams::default()
-                }
+                SstStarParams::for_time_scores(&problem)
             } else {
                 SstStarParams::for_problem(&problem)
             };

@@ -7,9 +7,11 @@
 //! median metric distance `D` between two random states
 //! ([`typical_step`], [`typical_separation`]), and SST uses it
 //! in the selector's score units (seconds for the learned and the exact
-//! selectors). This prints `L`, `D` and δ_BN measured both ways, by the
-//! metric and by the selector's own score, on the same motions and pairs,
-//! for the shipped scenes and networks.
+//! selectors). This prints `L`, `D` and δ_BN measured three ways on the
+//! same motions and pairs: by the metric, by the selector's own score, and
+//! by [`System::time_lower_bound`] (what
+//! [`SstParams::for_time_scores`](l4kde_core::plan::sst::SstParams::for_time_scores)
+//! uses), for the shipped scenes and networks.
 
 use l4kde::scene::{Scene, SceneProblem};
 use l4kde_core::nn::embedded;
@@ -48,9 +50,10 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
 
 fn main() {
     println!(
-        "| scene, selector | metric L | metric D | δ_BN | score L | score D | δ_BN by score |"
+        "| scene, selector | metric L | metric D | δ_BN | score L | score D | δ_BN by score \
+         | bound L | bound D | δ_BN by bound |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let scenes: [(&str, Option<f64>); 4] = [
         ("pendulum_obstacles", None),
         ("trailer_walls", None),

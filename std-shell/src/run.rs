@@ -17,8 +17,8 @@
 //! [`PLANNERS`] / [`SELECTORS`]. Planner parameters are the planner's own
 //! serde parameter struct, set by name (see [`crate::params`]): the
 //! planner's defaults (for SST and SST\*, the radii of
-//! `SstParams::for_selector`: in seconds for a time-valued selector), then the scene's `[planner]` values, then
-//! `--param name=value`.
+//! `SstParams::for_selector`: in seconds for a time-valued selector), then
+//! the scene's `[planner]` values, then `--param name=value`.
 //!
 //! What a system offers besides its dynamics (a compiled-in network, an
 //! exact scorer, a dataset row format) is its [`ShellSystem`] impl; a

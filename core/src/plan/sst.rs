@@ -413,6 +413,14 @@ impl SstStarParams {
         }
     }
 
+    /// [`SstParams::for_time_scores`] for the first batch, default ξ and N₀.
+    pub fn for_time_scores<S: System>(problem: &Problem<'_, S>) -> Self {
+        SstStarParams {
+            sst: SstParams::for_time_scores(problem),
+            ..SstStarParams::default()
+        }
+    }
+
     /// [`SstParams::for_selector`] for the first batch, default ξ and N₀.
     pub fn for_selector<S: System, Sel: NodeSelector<S>>(
         problem: &Problem<'_, S>,
