@@ -41,7 +41,7 @@ use l4kde_core::nn::features::Featurize;
 use l4kde_core::nn::{Mlp, WeightsError};
 use l4kde_core::plan::Status;
 use l4kde_core::prelude::*;
-use l4kde_core::select::indexed::{Approximation, DEFAULT_BUCKET};
+use l4kde_core::select::indexed::{Approximation, DEFAULT_BUCKET, PREPARED_BUCKET};
 use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::shadow::Shadow;
 use l4kde_core::select::TreeOf;
@@ -111,22 +111,35 @@ pub struct PlanOptions {
 }
 
 /// An approximation mode from its command-line spelling: `exact`,
-/// `bounds:K` ([`Approximation::LowestBounds`]) or `nearest:K`
-/// ([`Approximation::NearestMetric`], `K` ≤ 32).
+/// `bounds:K` ([`Approximation::LowestBounds`]), `nearest:K`
+/// ([`Approximation::NearestMetric`], `K` ≤ 32) or `within:P%`
+/// ([`Approximation::Within`], `P` a whole number of per cent, the `%`
+/// optional, at most 1000).
 ///
 /// ```
 /// use l4kde::run::parse_approximation;
 /// use l4kde_core::select::indexed::Approximation;
 /// assert_eq!(parse_approximation("nearest:8"), Ok(Approximation::NearestMetric(8)));
+/// assert_eq!(parse_approximation("within:10%"), Ok(Approximation::Within(10)));
 /// assert!(parse_approximation("nearest:0").is_err());
+/// assert!(parse_approximation("within:-5").is_err());
 /// ```
 pub fn parse_approximation(text: &str) -> Result<Approximation, String> {
     if text == "exact" {
         return Ok(Approximation::Exact);
     }
-    let (mode, k) = text
-        .split_once(':')
-        .ok_or_else(|| format!("`{text}` is not `exact`, `bounds:K` or `nearest:K`"))?;
+    let (mode, k) = text.split_once(':').ok_or_else(|| {
+        format!("`{text}` is not `exact`, `bounds:K`, `nearest:K` or `within:P%`")
+    })?;
+    if mode == "within" {
+        let digits = k.strip_suffix('%').unwrap_or(k);
+        return match digits.parse::<u16>() {
+            Ok(p) if p <= 1000 => Ok(Approximation::Within(p)),
+            _ => Err(format!(
+                "`{k}` in `{text}` is not a whole number of per cent from 0 to 1000"
+            )),
+        };
+    }
     let k: usize = k
         .parse()
         .map_err(|_| format!("`{k}` in `{text}` is not a whole number of candidates"))?;
@@ -135,7 +148,9 @@ pub fn parse_approximation(text: &str) -> Result<Approximation, String> {
         ("bounds", k) => Ok(Approximation::LowestBounds(k)),
         ("nearest", k) if k <= BATCH => Ok(Approximation::NearestMetric(k)),
         ("nearest", k) => Err(format!("`{text}`: nearest takes at most {BATCH} (got {k})")),
-        _ => Err(format!("`{mode}` in `{text}` is not `bounds` or `nearest`")),
+        _ => Err(format!(
+            "`{mode}` in `{text}` is not `bounds`, `nearest` or `within`"
+        )),
     }
 }
 
@@ -808,10 +823,10 @@ fn with_selector<S: ShellSystem>(
     ctx: &mut Ctx<'_>,
 ) -> Result<PlanOutcome, RunError> {
     let sys = problem.system();
-    let mut buffers = IndexBuffers::<S::State>::for_capacity(ctx.options.capacity)?;
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
     match ctx.selector.as_str() {
         "euclidean" => {
+            let mut buffers = IndexBuffers::<S::State>::for_capacity(ctx.options.capacity)?;
             let mut sel = IndexedSelector::new(sys, EuclideanScorer, buffers.storage())
                 .map_err(index_error)?;
             with_planner(problem, &mut sel, ctx)
@@ -890,7 +905,7 @@ where
     let sys = problem.system();
     let capacity = ctx.options.capacity;
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
-    let mut buffers = IndexBuffers::<S::State>::for_capacity(capacity)?;
+    let mut buffers = IndexBuffers::<S::State>::with_bucket(capacity, PREPARED_BUCKET)?;
     let mut prepared = vec![[0.0; 4]; capacity];
     let mut sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
         .map_err(index_error)?;
@@ -898,7 +913,7 @@ where
     let Some(mode) = ctx.options.shadow else {
         return with_planner(problem, &mut sel, ctx);
     };
-    let mut shadow_buffers = IndexBuffers::<S::State>::for_capacity(capacity)?;
+    let mut shadow_buffers = IndexBuffers::<S::State>::with_bucket(capacity, PREPARED_BUCKET)?;
     let mut shadow_prepared = vec![[0.0; 4]; capacity];
     let mut shadow = IndexedSelector::with_prepared(
         sys,
@@ -930,6 +945,7 @@ pub fn approximation_name(mode: Approximation) -> String {
         Approximation::Exact => "exact".into(),
         Approximation::LowestBounds(k) => format!("bounds:{k}"),
         Approximation::NearestMetric(k) => format!("nearest:{k}"),
+        Approximation::Within(p) => format!("within:{p}%"),
     }
 }
 

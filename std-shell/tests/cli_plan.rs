@@ -337,6 +337,11 @@ fn shadow_measures_an_approximate_mode_without_changing_the_run() {
     );
     assert_ne!(rough.digest, exact.digest);
     assert!(rough.selection.scored <= 4 * rough.selection.queries);
+    let (_, within) = plan(
+        "dubins_forest.toml",
+        &[&base[..], &["--approximate", "within:0%"]].concat(),
+    );
+    assert_eq!(within.digest, exact.digest, "within:0% is the exact search");
 
     for (args, needle) in [
         (
@@ -353,7 +358,11 @@ fn shadow_measures_an_approximate_mode_without_changing_the_run() {
         ),
         (
             vec!["--selector", "learned", "--approximate", "near:3"],
-            "not `bounds` or `nearest`",
+            "not `bounds`, `nearest` or `within`",
+        ),
+        (
+            vec!["--selector", "learned", "--approximate", "within:2000%"],
+            "from 0 to 1000",
         ),
     ] {
         let scene = scene_path("dubins_forest.toml");

@@ -52,9 +52,19 @@
 //! * [`Approximation::NearestMetric`]`(k)` scores the `k` nodes nearest
 //!   under the index's metric (the Euclidean baseline's), found by one
 //!   k-nearest query, and answers with the best of them under the rule: a
-//!   learned re-ranking of the Euclidean neighbours.
+//!   learned re-ranking of the Euclidean neighbours;
+//! * [`Approximation::Within`]`(p)` stops the search once the next lower
+//!   bound exceeds the best value found over `1 + p/100`: the answer's
+//!   value under the rule is **guaranteed** to be at most `1 + p/100`
+//!   times the exact answer's (float rounding aside, a relative 2⁻²⁰),
+//!   since every node left unvisited has a value at least its bound. It
+//!   is the usual ε-approximate nearest-neighbour search, for scorers
+//!   whose own error is larger than `p` per cent anyway. SST's
+//!   [`Rule::BestInBall`] keeps its exact search (a node skipped inside the
+//!   ball could be the ball's cheapest), and so does a value that is not
+//!   positive.
 //!
-//! How often either returns the exact answer depends on the scorer, the
+//! How often any of them returns the exact answer depends on the scorer, the
 //! system and the planner's queries: measure it on real runs with
 //! [`super::shadow::Shadow`] (`l4kde plan --shadow …`) before relying on it.
 
@@ -68,6 +78,17 @@ use crate::tree::NodeId;
 
 /// Bucket size of the selector's index (measured: see the selection benchmark).
 pub const DEFAULT_BUCKET: usize = 8;
+
+/// Bucket size of [`IndexedSelector::with_prepared`], for scorers that
+/// prepare states (the learned and exact ones). Their cell bound costs
+/// far more than a node's, which they bound a leaf at a time, so larger
+/// leaves pay. Measured with callgrind on whole `l4kde plan` runs
+/// (identical trees): against bucket 8, learned runs take 1–6 % fewer
+/// instructions to a first solution (Dubins forest, open scene, maze,
+/// pendulum, trailer) and 10 % fewer over 6 000 iterations of AO-RRT's
+/// anytime phase, while a Euclidean AO-RRT run of 30 000 iterations takes
+/// 1.9 % more, so the Euclidean selector keeps [`DEFAULT_BUCKET`].
+pub const PREPARED_BUCKET: usize = 16;
 
 /// A selector that searches the spatial index with a scorer's lower bounds.
 #[derive(Debug)]
@@ -106,6 +127,20 @@ pub enum Approximation {
     /// The best of the `k` admitted nodes nearest under the index's metric
     /// (at most [`BATCH`]).
     NearestMetric(usize),
+    /// A node whose value under the rule is within `p` per cent of the
+    /// exact answer's (the search stops at `best / (1 + p/100)`).
+    Within(u16),
+}
+
+impl Approximation {
+    /// The factor [`Approximation::Within`] shrinks the search's stop
+    /// bound by, `1 / (1 + p/100)`; 1 for the other modes.
+    pub fn stop_factor(self) -> f32 {
+        match self {
+            Approximation::Within(p) => 1.0 / (1.0 + f32::from(p) / 100.0),
+            _ => 1.0,
+        }
+    }
 }
 
 impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
@@ -139,18 +174,19 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         })
     }
 
-    /// [`IndexedSelector::new`] that also keeps each node's [`Prepared`]
-    /// quantities in `prepared` (one entry per node id, as many as the
-    /// storage's `links`), computed once when the node is inserted, so
-    /// that bounding and scoring a node evaluates no transcendental for
-    /// it. Refuses a slice shorter than the links.
+    /// [`IndexedSelector::new`] with buckets of [`PREPARED_BUCKET`] nodes
+    /// that also keeps each node's [`Prepared`] quantities in `prepared`
+    /// (one entry per node id, as many as the storage's `links`), computed
+    /// once when the node is inserted, so that bounding and scoring a node
+    /// evaluates no transcendental for it. Refuses a slice shorter than
+    /// the links.
     pub fn with_prepared<S: System<State = X>>(
         system: &S,
         scorer: Sc,
         storage: IndexStorage<'s, X>,
         prepared: &'s mut [Prepared],
     ) -> Result<Self, IndexError> {
-        Self::new(system, scorer, storage)?.keeping_prepared(prepared)
+        Self::with_bucket(system, scorer, storage, PREPARED_BUCKET)?.keeping_prepared(prepared)
     }
 
     /// This selector, keeping the nodes' [`Prepared`] quantities in
@@ -182,6 +218,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             Approximation::Exact => Approximation::Exact,
             Approximation::LowestBounds(k) => Approximation::LowestBounds(k.max(1)),
             Approximation::NearestMetric(k) => Approximation::NearestMetric(k.clamp(1, BATCH)),
+            Approximation::Within(p) => Approximation::Within(p),
         };
     }
 
@@ -279,7 +316,11 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
         let costly = matches!(query.rule, Rule::Weighted { .. } | Rule::StateCost { .. })
             || query.cost_below < f32::INFINITY;
         let (choice, scored) = match (self.scorer.prepares(), costly) {
-            _ if matches!(self.approximation, Approximation::LowestBounds(_)) => {
+            _ if matches!(
+                self.approximation,
+                Approximation::LowestBounds(_) | Approximation::Within(_)
+            ) =>
+            {
                 self.search::<S, true, true, true>(system, tree, query)
             }
             (false, false) => self.search::<S, false, false, false>(system, tree, query),
@@ -346,8 +387,9 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
     }
 
     /// One bounded search; `PREP`: the scorer prepares states, `COST`: the
-    /// rule or the filter involves cost-to-come, `LIMIT`: the search ends
-    /// after [`Approximation::LowestBounds`]'s candidates.
+    /// rule or the filter involves cost-to-come, `LIMIT`: an approximate
+    /// search, which ends after [`Approximation::LowestBounds`]'s
+    /// candidates or at [`Approximation::Within`]'s shrunken bound.
     fn search<S: System<State = X>, const PREP: bool, const COST: bool, const LIMIT: bool>(
         &mut self,
         system: &S,
@@ -360,6 +402,11 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         let max_scored = match self.approximation {
             Approximation::LowestBounds(k) if LIMIT => k,
             _ => usize::MAX,
+        };
+        let stop_factor = match query.rule {
+            Rule::BestInBall { .. } => 1.0,
+            _ if LIMIT => self.approximation.stop_factor(),
+            _ => 1.0,
         };
         let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
         let grow = limit > 1 && self.scorer.batch_grows();
@@ -377,6 +424,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             grow,
             scored: 0,
             max_scored,
+            stop_factor,
             scratch: &mut self.scratch,
         };
         self.index.best_first(&mut v);
@@ -459,6 +507,8 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const L
     scored: usize,
     /// The candidate limit: once this many are scored, the search ends.
     max_scored: usize,
+    /// [`Approximation::stop_factor`] for the query's rule (1: exact).
+    stop_factor: f32,
     scratch: &'a mut Scratch<S::State>,
 }
 
@@ -599,7 +649,13 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             return f32::NEG_INFINITY;
         }
         let b = self.choice.prune_bound();
-        b + b.abs() * (1.0 / 1_048_576.0)
+        let b = b + b.abs() * (1.0 / 1_048_576.0);
+        if LIMIT && b > 0.0 {
+            // Approximate within a factor (1 for the other modes).
+            b * self.stop_factor
+        } else {
+            b
+        }
     }
 
     fn flush(&mut self) -> bool {
@@ -1011,6 +1067,31 @@ mod tests {
         tree
     }
 
+    /// The query set over a grown tree: [`queries`] up to its largest cost.
+    fn queries_over(
+        p: &Problem<'_, DubinsCar>,
+        tree: &TreeOf<'_, DubinsCar>,
+        seed: u64,
+    ) -> Vec<Case> {
+        let max_cost = tree.iter().map(|(_, n)| n.cost).fold(0.0, f32::max);
+        queries(&mut Rng::seed(seed), p, max_cost)
+    }
+
+    /// A learned-like selector in `mode` holding every node of `tree`.
+    fn filled<'s>(
+        st: &'s mut Storage,
+        p: &Problem<'_, DubinsCar>,
+        tree: &TreeOf<'_, DubinsCar>,
+        mode: Approximation,
+    ) -> IndexedSelector<'s, X, LearnedLike> {
+        let mut sel = IndexedSelector::new(p.system(), LearnedLike, st.get()).unwrap();
+        sel.approximate(mode);
+        for (id, _) in tree.iter() {
+            sel.inserted(p.system(), tree, id).unwrap();
+        }
+        sel
+    }
+
     /// The rule's value of node `id` (not for best-in-ball).
     fn value(
         p: &Problem<'_, DubinsCar>,
@@ -1031,20 +1112,14 @@ mod tests {
         let p = problem();
         let mut slots = vec![DubinsNode::EMPTY; 1500];
         let tree = full_tree(5, &mut slots);
-        let mut rng = Rng::seed(6);
-        let max_cost = tree.iter().map(|(_, n)| n.cost).fold(0.0, f32::max);
-        let cases = queries(&mut rng, &p, max_cost);
+        let cases = queries_over(&p, &tree, 6);
         let ks = [1usize, 2, 5, 8, 13, 40, 5000];
         let mut answers = vec![Vec::new(); ks.len()];
         let mut approximate_differs = 0;
         for (slot, &k) in answers.iter_mut().zip(&ks) {
             let mut st = Storage::new(1500, DEFAULT_BUCKET);
-            let mut sel = IndexedSelector::new(p.system(), LearnedLike, st.get()).unwrap();
-            sel.approximate(Approximation::LowestBounds(k));
+            let mut sel = filled(&mut st, &p, &tree, Approximation::LowestBounds(k));
             assert_eq!(sel.approximation(), Approximation::LowestBounds(k));
-            for (id, _) in tree.iter() {
-                sel.inserted(p.system(), &tree, id).unwrap();
-            }
             for case in &cases {
                 let q = query_of(case);
                 let before = sel.scored;
@@ -1082,6 +1157,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn within_mode_is_within_its_factor_scores_fewer_and_is_exact_at_zero() {
+        let p = problem();
+        let mut slots = vec![DubinsNode::EMPTY; 1500];
+        let tree = full_tree(11, &mut slots);
+        let cases = queries_over(&p, &tree, 12);
+        let mut scored = Vec::new();
+        let mut differs = 0;
+        for pct in [0u16, 10, 50] {
+            let mut st = Storage::new(1500, DEFAULT_BUCKET);
+            let mut sel = filled(&mut st, &p, &tree, Approximation::Within(pct));
+            assert_eq!(sel.approximation(), Approximation::Within(pct));
+            for case in &cases {
+                let q = query_of(case);
+                let got = sel.select(p.system(), &tree, &q);
+                let want = scan(&mut LearnedLike, p.system(), &tree, &q).0;
+                if pct == 0 || matches!(q.rule, Rule::BestInBall { .. }) {
+                    // No slack, or a rule the mode leaves exact.
+                    assert_eq!(got, want, "{pct} % {q:?}");
+                    continue;
+                }
+                let (Some(g), Some(w)) = (got, want) else {
+                    assert_eq!(got, want, "{pct} % {q:?}");
+                    continue;
+                };
+                let (vg, vw) = (value(&p, &tree, &q, g), value(&p, &tree, &q, w));
+                let factor = 1.0 + f32::from(pct) / 100.0;
+                assert!(vg <= vw * factor * (1.0 + 1e-5), "{pct} %: {vg} vs {vw}");
+                differs += usize::from(g != w);
+            }
+            scored.push(sel.scored);
+        }
+        // The slack is used: answers change and fewer nodes are scored.
+        assert!(differs > 0);
+        assert!(scored[1] < scored[0] && scored[2] < scored[1], "{scored:?}");
+        assert!((Approximation::Within(25).stop_factor() - 0.8).abs() < 1e-6);
+        assert_eq!(Approximation::LowestBounds(3).stop_factor(), 1.0);
     }
 
     #[test]
