@@ -88,17 +88,61 @@ fn pendulum() -> Mlp<'static> {
 
 #[test]
 fn pendulum_golden_vectors_are_reproduced_bit_for_bit() {
-    let mlp = pendulum();
-    let n = verify(&mlp, embedded::PENDULUM_GOLDEN)
-        .unwrap_or_else(|e| panic!("weights/pendulum.golden: {e}"));
-    assert!(n >= 64, "only {n} cases");
-    let r = parse(embedded::PENDULUM_GOLDEN).unwrap();
-    let cs: Vec<_> = cases(&r).collect();
-    let xs: Vec<_> = cs.iter().map(|c| c.features).collect();
-    let mut out = vec![0.0f32; xs.len()];
-    mlp.predict_batch(&xs, &mut out);
-    for (i, (c, o)) in cs.iter().zip(&out).enumerate() {
-        assert_eq!(o.to_bits(), c.cost_bits, "case {i}");
+    reproduces_golden(
+        &pendulum(),
+        embedded::PENDULUM_GOLDEN,
+        "weights/pendulum.golden",
+    );
+}
+
+/// The torque-conditioned pendulum network: committed beside the compiled-in
+/// one and loaded with `--weights` (see `weights/README.md`).
+const PENDULUM_TORQUES: &[u8] = include_bytes!("../../weights/pendulum_torques.l4w");
+const PENDULUM_TORQUES_GOLDEN: &[u8] = include_bytes!("../../weights/pendulum_torques.golden");
+
+#[test]
+fn torque_conditioned_pendulum_network_reproduces_its_golden_vectors() {
+    use l4kde_core::system::pendulum::DoublePendulum;
+    let mlp = Mlp::parse(PENDULUM_TORQUES, DoublePendulum::NAME)
+        .unwrap_or_else(|e| panic!("weights/pendulum_torques.l4w: {e}"));
+    assert_eq!(mlp.input_dim(), DoublePendulum::feature_dim(mlp.features()));
+    reproduces_golden(
+        &mlp,
+        PENDULUM_TORQUES_GOLDEN,
+        "weights/pendulum_torques.golden",
+    );
+}
+
+#[test]
+fn torque_conditioned_pendulum_network_prices_a_weaker_arm_higher() {
+    use l4kde_core::system::pendulum::{DoublePendulum, PendulumModel, PendulumParams};
+    let mlp = Mlp::parse(PENDULUM_TORQUES, DoublePendulum::NAME).unwrap();
+    let cost = |torque1_max: f32, torque2_max: f32, a: [f32; 4], b: [f32; 4]| {
+        let arm = DoublePendulum::new(PendulumParams {
+            model: PendulumModel::Paper,
+            torque1_max,
+            torque2_max,
+            ..PendulumParams::default()
+        })
+        .unwrap();
+        let mut x = [0.0; MAX_FEATURES];
+        arm.features(mlp.features(), &a, &b, &mut x);
+        mlp.predict(&x)
+    };
+    // Swinging up from rest, and spinning both links up: the weakest arm of
+    // the training grid takes longer than the strongest, and the scene's
+    // arm lies between them.
+    for b in [[1.5, 0.0, 1.0, 0.0], [0.3, 4.0, 0.3, 4.0]] {
+        let rest = [0.0; 4];
+        let (weak, scene, strong) = (
+            cost(6.0, 3.0, rest, b),
+            cost(10.0, 5.0, rest, b),
+            cost(14.0, 7.0, rest, b),
+        );
+        assert!(
+            weak > scene && scene > strong,
+            "{b:?}: {weak} {scene} {strong}"
+        );
     }
 }
 

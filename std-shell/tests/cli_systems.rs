@@ -317,6 +317,41 @@ fn a_weights_file_replaces_the_compiled_in_network() {
     );
 }
 
+/// The committed torque-conditioned pendulum network plans an arm with
+/// torque limits no network was trained on, and prunes more there than the
+/// compiled-in single-torque network (`weights/README.md`: nodes scored
+/// per query 44.8 against 146.7 over 20 seeds).
+#[test]
+fn the_torque_conditioned_pendulum_network_prunes_more_at_other_torques() {
+    let weights = Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/pendulum_torques.l4w");
+    let args = [
+        "--selector",
+        "learned",
+        "--seed",
+        "1",
+        "--max-iterations",
+        "5000",
+        "--first-solution",
+        "--set",
+        "torque1_max=7",
+        "--set",
+        "torque2_max=3.5",
+    ];
+    let (_, compiled_in) = plan("pendulum_obstacles.toml", &args);
+    let mut with_file = args.to_vec();
+    with_file.extend_from_slice(&["--weights", weights.to_str().unwrap()]);
+    let (_, conditioned) = plan("pendulum_obstacles.toml", &with_file);
+    assert!(compiled_in.solved && conditioned.solved);
+    let per_query = |r: &PlanResult| r.selection.scored as f64 / r.selection.queries as f64;
+    assert!(
+        per_query(&conditioned) < per_query(&compiled_in),
+        "{} vs {}",
+        per_query(&conditioned),
+        per_query(&compiled_in)
+    );
+    replay_scene("pendulum_obstacles.toml", &conditioned);
+}
+
 #[test]
 fn records_the_transitions_of_the_tree() {
     let dir = tempfile::tempdir().unwrap();

@@ -91,9 +91,11 @@ pub static TRAILER_WEIGHTS: &[u8] = TRAILER_RAW;
 /// [`golden::verify`](super::golden::verify).
 pub static TRAILER_GOLDEN: &[u8] = TRAILER_GOLDEN_RAW;
 
-/// The committed tractor–trailer network, validated. It was trained on
-/// planner-tree labels (cost-to-come in obstacle-free RRT trees), an upper
-/// bound on the optimal cost, not on exact costs (see `weights/README.md`).
+/// The committed tractor–trailer network, validated. It was trained over
+/// turn rates Ω ∈ [0.5, π] on lattice-search labels (the durations of
+/// feasible obstacle-free motions found by a uniform-cost search over
+/// extreme controls): upper bounds on the optimal cost, 1.03× the exact
+/// cost on average where that is known (see `weights/README.md`).
 pub fn trailer() -> Result<Mlp<'static>, WeightsError> {
     Mlp::parse(TRAILER_WEIGHTS, Trailer::NAME)
 }
@@ -114,8 +116,9 @@ check_embedded!(
 /// It was trained for one parameter set, that of
 /// `std-shell/scenes/pendulum_obstacles.toml` (the paper's decoupled model,
 /// torque bounds 10 and 5 N·m, `velocity_max = 8` rad/s, unit links and
-/// masses), on planner-tree labels (upper bounds on the minimum time; see
-/// `weights/README.md`).
+/// masses), on lattice-search labels (upper bounds on the minimum time; see
+/// `weights/README.md`). `weights/pendulum_torques.l4w`, conditioned on
+/// the two torque bounds, is committed beside it and is not compiled in.
 pub static PENDULUM_WEIGHTS: &[u8] = PENDULUM_RAW;
 
 /// The golden vectors of [`PENDULUM_WEIGHTS`] (`weights/pendulum.golden`),
