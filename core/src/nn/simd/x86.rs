@@ -528,19 +528,23 @@ unsafe fn tiles<I: Isa, const T: usize>(
 }
 
 /// The accumulators of every sample of `xs`, through `emit(index, acc)`:
-/// tiles of `BIG` samples (each weight vector loaded once for all of
-/// them), then of 4, then single samples.
+/// tiles of 4 samples (each weight vector loaded once for all four), then
+/// single samples. Tiles of 8 were slower on both vector widths: on an
+/// AMD EPYC with AVX-512 VNNI the embedded Dubins network took 108–143 ns
+/// per candidate in batches of 32 with tiles of 8 and 63–69 ns with tiles
+/// of 4 (`cargo bench -p l4kde --bench nn`, four alternating runs each;
+/// the AVX-512BW kernel 191 against 115–132 ns). Register pressure is the
+/// likely cause (8 samples' accumulators beside the requantisation
+/// constants exceed the 32 vector registers); that machine has no
+/// hardware counters to confirm it.
 #[inline(always)]
-unsafe fn run<I: Isa, const BIG: usize>(
+unsafe fn run<I: Isa>(
     p: &Prepared,
     inp: &Input<'_>,
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    let mut i = tiles::<I, BIG>(p, inp, xs, 0, emit);
-    if BIG > 4 {
-        i = tiles::<I, 4>(p, inp, xs, i, emit);
-    }
+    let i = tiles::<I, 4>(p, inp, xs, 0, emit);
     tiles::<I, 1>(p, inp, xs, i, emit);
 }
 
@@ -553,7 +557,7 @@ unsafe fn run_avx512<const F: u8>(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Zmm<F>, 8>(p, inp, xs, emit)
+    run::<Zmm<F>>(p, inp, xs, emit)
 }
 
 /// # Safety
@@ -565,7 +569,7 @@ unsafe fn run_avx512vnni(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Zmm<VNNI>, 8>(p, inp, xs, emit)
+    run::<Zmm<VNNI>>(p, inp, xs, emit)
 }
 
 /// # Safety
@@ -577,7 +581,7 @@ unsafe fn run_avx2<const F: u8>(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Ymm<F>, 4>(p, inp, xs, emit)
+    run::<Ymm<F>>(p, inp, xs, emit)
 }
 
 /// # Safety
@@ -589,7 +593,7 @@ unsafe fn run_avxvnni(
     xs: &[FeatureVec],
     emit: &mut impl FnMut(usize, i32),
 ) {
-    run::<Ymm<VNNI>, 4>(p, inp, xs, emit)
+    run::<Ymm<VNNI>>(p, inp, xs, emit)
 }
 
 /// Runs the prepared SIMD kernel `p.kernel` on `xs`, calling
