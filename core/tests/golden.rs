@@ -6,6 +6,7 @@ use l4kde_core::nn::features::{Featurize, MAX_FEATURES};
 use l4kde_core::nn::golden::{cases, parse, verify};
 use l4kde_core::nn::{embedded, Mlp};
 use l4kde_core::system::dubins::DubinsCar;
+use l4kde_core::system::pendulum::DoublePendulum;
 use l4kde_core::system::trailer::Trailer;
 use l4kde_core::system::System;
 
@@ -100,11 +101,14 @@ fn pendulum_golden_vectors_are_reproduced_bit_for_bit() {
 const PENDULUM_TORQUES: &[u8] = include_bytes!("../../weights/pendulum_torques.l4w");
 const PENDULUM_TORQUES_GOLDEN: &[u8] = include_bytes!("../../weights/pendulum_torques.golden");
 
+fn pendulum_torques() -> Mlp<'static> {
+    Mlp::parse(PENDULUM_TORQUES, DoublePendulum::NAME)
+        .unwrap_or_else(|e| panic!("weights/pendulum_torques.l4w: {e}"))
+}
+
 #[test]
 fn torque_conditioned_pendulum_network_reproduces_its_golden_vectors() {
-    use l4kde_core::system::pendulum::DoublePendulum;
-    let mlp = Mlp::parse(PENDULUM_TORQUES, DoublePendulum::NAME)
-        .unwrap_or_else(|e| panic!("weights/pendulum_torques.l4w: {e}"));
+    let mlp = pendulum_torques();
     assert_eq!(mlp.input_dim(), DoublePendulum::feature_dim(mlp.features()));
     reproduces_golden(
         &mlp,
@@ -115,8 +119,8 @@ fn torque_conditioned_pendulum_network_reproduces_its_golden_vectors() {
 
 #[test]
 fn torque_conditioned_pendulum_network_prices_a_weaker_arm_higher() {
-    use l4kde_core::system::pendulum::{DoublePendulum, PendulumModel, PendulumParams};
-    let mlp = Mlp::parse(PENDULUM_TORQUES, DoublePendulum::NAME).unwrap();
+    use l4kde_core::system::pendulum::{PendulumModel, PendulumParams};
+    let mlp = pendulum_torques();
     let cost = |torque1_max: f32, torque2_max: f32, a: [f32; 4], b: [f32; 4]| {
         let arm = DoublePendulum::new(PendulumParams {
             model: PendulumModel::Paper,
@@ -148,7 +152,7 @@ fn torque_conditioned_pendulum_network_prices_a_weaker_arm_higher() {
 
 #[test]
 fn pendulum_network_predicts_plausible_costs() {
-    use l4kde_core::system::pendulum::{DoublePendulum, PendulumModel, PendulumParams};
+    use l4kde_core::system::pendulum::{PendulumModel, PendulumParams};
     let mlp = pendulum();
     let arm = DoublePendulum::new(PendulumParams {
         model: PendulumModel::Paper,

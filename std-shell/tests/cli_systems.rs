@@ -30,7 +30,21 @@ const SCENES: [&str; 3] = [
 
 /// The committed Dubins network.
 fn dubins_weights() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/dubins.l4w")
+    committed_weights("dubins.l4w")
+}
+
+/// A committed weights file, `weights/NAME`.
+fn committed_weights(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../weights")
+        .join(name)
+}
+
+/// Runs `plan` on a shipped scene with `args` and `--weights weights`.
+fn plan_with_weights(scene: &str, args: &[&str], weights: &Path) -> PlanResult {
+    let mut with_file = args.to_vec();
+    with_file.extend_from_slice(&["--weights", weights.to_str().unwrap()]);
+    plan(scene, &with_file).1
 }
 
 /// Runs `plan` on a shipped scene; returns the JSON and the parsed result.
@@ -308,9 +322,7 @@ fn a_weights_file_replaces_the_compiled_in_network() {
         "2000",
     ];
     let (_, embedded) = plan("dubins_forest.toml", &args);
-    let mut with_file = args.to_vec();
-    with_file.extend_from_slice(&["--weights", weights.to_str().unwrap()]);
-    let (_, loaded) = plan("dubins_forest.toml", &with_file);
+    let loaded = plan_with_weights("dubins_forest.toml", &args, &weights);
     assert_eq!(
         embedded.digest, loaded.digest,
         "the committed file is the compiled-in network"
@@ -323,7 +335,7 @@ fn a_weights_file_replaces_the_compiled_in_network() {
 /// per query 44.8 against 146.7 over 20 seeds).
 #[test]
 fn the_torque_conditioned_pendulum_network_prunes_more_at_other_torques() {
-    let weights = Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights/pendulum_torques.l4w");
+    let weights = committed_weights("pendulum_torques.l4w");
     let args = [
         "--selector",
         "learned",
@@ -338,17 +350,13 @@ fn the_torque_conditioned_pendulum_network_prunes_more_at_other_torques() {
         "torque2_max=3.5",
     ];
     let (_, compiled_in) = plan("pendulum_obstacles.toml", &args);
-    let mut with_file = args.to_vec();
-    with_file.extend_from_slice(&["--weights", weights.to_str().unwrap()]);
-    let (_, conditioned) = plan("pendulum_obstacles.toml", &with_file);
+    let conditioned = plan_with_weights("pendulum_obstacles.toml", &args, &weights);
     assert!(compiled_in.solved && conditioned.solved);
-    let per_query = |r: &PlanResult| r.selection.scored as f64 / r.selection.queries as f64;
-    assert!(
-        per_query(&conditioned) < per_query(&compiled_in),
-        "{} vs {}",
-        per_query(&conditioned),
-        per_query(&compiled_in)
+    let (ours, theirs) = (
+        conditioned.selection.scored_per_query,
+        compiled_in.selection.scored_per_query,
     );
+    assert!(ours < theirs, "{ours} vs {theirs}");
     replay_scene("pendulum_obstacles.toml", &conditioned);
 }
 

@@ -403,10 +403,11 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             Approximation::LowestBounds(k) if LIMIT => k,
             _ => usize::MAX,
         };
-        let stop_factor = match query.rule {
-            Rule::BestInBall { .. } => 1.0,
-            _ if LIMIT => self.approximation.stop_factor(),
-            _ => 1.0,
+        // SST's ball stays exact under every approximation.
+        let stop_factor = if LIMIT && !matches!(query.rule, Rule::BestInBall { .. }) {
+            self.approximation.stop_factor()
+        } else {
+            1.0
         };
         let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
         let grow = limit > 1 && self.scorer.batch_grows();
