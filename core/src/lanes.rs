@@ -58,6 +58,9 @@ pub trait Lanes:
     fn is_nan(self) -> Self::Mask;
     /// `if m { a } else { b }`, per lane.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether any lane of `m` is set: lets a caller skip work whose
+    /// result every lane would discard (the bits do not change).
+    fn any(m: Self::Mask) -> bool;
 }
 
 impl Lanes for f32 {
@@ -119,6 +122,10 @@ impl Lanes for f32 {
             b
         }
     }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
 }
 
 pub use imp::F32x4;
@@ -129,8 +136,8 @@ mod imp {
     use core::arch::x86_64::{
         __m128, _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_castsi128_ps, _mm_cmpeq_ps,
         _mm_cmpge_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_cmpunord_ps, _mm_div_ps, _mm_loadu_ps,
-        _mm_max_ps, _mm_min_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_epi32, _mm_set1_ps, _mm_sqrt_ps,
-        _mm_storeu_ps, _mm_sub_ps, _mm_xor_ps,
+        _mm_max_ps, _mm_min_ps, _mm_movemask_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_epi32,
+        _mm_set1_ps, _mm_sqrt_ps, _mm_storeu_ps, _mm_sub_ps, _mm_xor_ps,
     };
     use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -229,6 +236,10 @@ mod imp {
         #[inline(always)]
         fn select(m: __m128, a: Self, b: Self) -> Self {
             F32x4(unsafe { _mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0)) })
+        }
+        #[inline(always)]
+        fn any(m: __m128) -> bool {
+            unsafe { _mm_movemask_ps(m) != 0 }
         }
     }
 }
@@ -346,6 +357,10 @@ mod imp {
             }
             F32x4(r)
         }
+        #[inline(always)]
+        fn any(m: [bool; 4]) -> bool {
+            m.iter().any(|&b| b)
+        }
     }
 }
 
@@ -391,6 +406,8 @@ mod tests {
                 };
             }
             let (va, vb) = (F32x4::from_array(a), F32x4::from_array(b));
+            let any = (0..4).any(|k| a[k] < b[k]);
+            assert_eq!(F32x4::any(va.lt(vb)), any, "any of {a:?} < {b:?}");
             let ops: [(F32x4, Scalar2); 9] = [
                 (va + vb, |x, y| x + y),
                 (va - vb, |x, y| x - y),

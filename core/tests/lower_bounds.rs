@@ -200,6 +200,17 @@ fn batched_dubins_bounds_equal_single_ones_bit_for_bit() {
     }
 }
 
+/// The shortest Dubins length from the origin, heading along `+x`, to the
+/// point `p` over `n` evenly spaced final headings.
+fn best_over_headings(p: [f32; 2], rho: f32, n: usize) -> f32 {
+    (0..n)
+        .map(|k| {
+            let th = -core::f32::consts::PI + k as f32 * core::f32::consts::TAU / n as f32;
+            dubins_length(&[0.0, 0.0, 0.0], &[p[0], p[1], th], rho)
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
 #[test]
 fn pose_to_point_relaxation_is_the_free_heading_optimum() {
     // Outside both turning circles the relaxation is the shortest path to
@@ -218,17 +229,86 @@ fn pose_to_point_relaxation_is_the_free_heading_optimum() {
         }
         checked += 1;
         let relax = pose_to_point_length(p[0], p[1].abs(), rho);
-        let best = (0..720)
-            .map(|k| {
-                let th = -core::f32::consts::PI + k as f32 * core::f32::consts::TAU / 720.0;
-                dubins_length(&[0.0, 0.0, 0.0], &[p[0], p[1], th], rho)
-            })
-            .fold(f32::INFINITY, f32::min);
+        let best = best_over_headings(p, rho, 720);
         assert!(
             relax <= best * (1.0 + 1e-5) + 1e-5,
             "{p:?}: {relax} > {best}"
         );
         assert!(relax >= best - 0.02 * rho, "{p:?}: {relax} ≪ {best}");
+    }
+}
+
+#[test]
+fn pose_to_point_relaxation_inside_a_turning_circle_is_the_free_heading_optimum() {
+    // Inside a turning circle the relaxation is the shortest right–left
+    // (or left–right) path: never above the Dubins length to any final
+    // heading, and within the heading grid's resolution of the best of
+    // 1440, at several radii, including points near the circle's edge and
+    // near the start.
+    use l4kde_core::system::dubins::pose_to_point_length;
+    let mut rng = Rng::seed(29);
+    for &rho in &[0.3f32, 1.5, 2.0] {
+        let mut checked = 0;
+        while checked < 300 {
+            let p = [rng.range(-2.0, 2.0) * rho, rng.range(-2.0, 2.0) * rho];
+            let inside = |cy: f32| p[0] * p[0] + (p[1] - cy) * (p[1] - cy) < rho * rho;
+            if !(inside(rho) || inside(-rho)) {
+                continue;
+            }
+            checked += 1;
+            let relax = pose_to_point_length(p[0], p[1].abs(), rho);
+            let best = best_over_headings(p, rho, 1440);
+            assert!(
+                relax <= best * (1.0 + 1e-5) + 1e-5,
+                "ρ={rho} {p:?}: {relax} > {best}"
+            );
+            let deep = |cy: f32| p[0] * p[0] + (p[1] - cy) * (p[1] - cy) < 0.99 * rho * rho;
+            if deep(rho) || deep(-rho) {
+                assert!(
+                    relax >= best - 0.02 * rho,
+                    "ρ={rho} {p:?}: {relax} ≪ {best}"
+                );
+                // A point inside a turning circle needs more than a half turn.
+                assert!(
+                    relax >= (core::f32::consts::PI - 1e-3) * rho,
+                    "ρ={rho} {p:?}: {relax} < πρ"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn batched_bounds_skip_no_node_deep_inside_a_turning_circle() {
+    // The batched bound skips the RL lengths for a group of four nodes none
+    // of which has the target deep inside a turning circle: groups that mix
+    // such nodes with others, in every position, give the single bounds'
+    // bits (and the single bound does not skip).
+    let car = DubinsCar::new(DubinsParams {
+        turn_rate: 0.5,
+        ..DubinsParams::default()
+    })
+    .unwrap();
+    let to = [0.0f32, 0.0, 0.0];
+    let mut rng = Rng::seed(31);
+    for round in 0..4000 {
+        let n = 1 + round % 9;
+        let from: Vec<[f32; 3]> = (0..n)
+            .map(|_| {
+                if rng.chance(0.3) {
+                    // Beside the target, heading along it: the target is
+                    // inside the node's turning circle (radius 2).
+                    [
+                        rng.range(-0.5, 0.5),
+                        rng.range(1.0, 3.0),
+                        rng.range(-0.3, 0.3),
+                    ]
+                } else {
+                    random_pose(&mut rng, 6.0)
+                }
+            })
+            .collect();
+        check_batched_bounds(&car, &from, &to);
     }
 }
 
