@@ -200,6 +200,18 @@ fn batched_dubins_bounds_equal_single_ones_bit_for_bit() {
     }
 }
 
+/// The shortest path to a point is at least `ρ` times its bearing (the
+/// bound the node and cell bounds add): checked against `best`, the
+/// shortest over final headings.
+fn check_bearing_bound(p: [f32; 2], rho: f32, best: f32) {
+    let bearing = p[1].atan2(p[0]).abs();
+    assert!(
+        best >= rho * bearing * (1.0 - 1e-4) - 1e-4,
+        "ρ={rho} {p:?}: best {best} < ρ·ψ = {}",
+        rho * bearing
+    );
+}
+
 /// The shortest Dubins length from the origin, heading along `+x`, to the
 /// point `p` over `n` evenly spaced final headings.
 fn best_over_headings(p: [f32; 2], rho: f32, n: usize) -> f32 {
@@ -230,6 +242,7 @@ fn pose_to_point_relaxation_is_the_free_heading_optimum() {
         checked += 1;
         let relax = pose_to_point_length(p[0], p[1].abs(), rho);
         let best = best_over_headings(p, rho, 720);
+        check_bearing_bound(p, rho, best);
         assert!(
             relax <= best * (1.0 + 1e-5) + 1e-5,
             "{p:?}: {relax} > {best}"
@@ -258,6 +271,7 @@ fn pose_to_point_relaxation_inside_a_turning_circle_is_the_free_heading_optimum(
             checked += 1;
             let relax = pose_to_point_length(p[0], p[1].abs(), rho);
             let best = best_over_headings(p, rho, 1440);
+            check_bearing_bound(p, rho, best);
             assert!(
                 relax <= best * (1.0 + 1e-5) + 1e-5,
                 "ρ={rho} {p:?}: {relax} > {best}"

@@ -288,12 +288,16 @@ fn every_kernel_matches_the_scalar_reference_on_random_networks() {
             assert!(n >= 80, "{k} ran only {n} of 120 networks");
         }
     }
-    if Kernel::Avx2.is_supported() {
-        assert!(
-            emulated >= 160,
-            "emulated VNNI layouts ran {emulated} times"
-        );
-    }
+    // Each VNNI layout is emulated where its register width runs: the
+    // 512-bit one with AVX-512F/BW, the 256-bit one with AVX2.
+    let emulable = [Kernel::Avx512, Kernel::Avx2]
+        .iter()
+        .filter(|k| k.is_supported())
+        .count();
+    assert!(
+        emulated >= 80 * emulable,
+        "emulated VNNI layouts ran {emulated} times ({emulable} emulable)"
+    );
     assert!(
         distinct >= 50,
         "only {distinct} networks with varied outputs"

@@ -374,7 +374,12 @@ pub(crate) fn box_time_lower_bound(
     } else {
         (0.0, 0.0)
     };
-    let t = heading_aware_length(d, turn, alpha, beta, rho) / speed_max * crate::index::BOX_SLACK;
+    // `alpha` and `beta` never exceed a pose's bearings (as computed, less
+    // their error): each is `ρ` times at most the relaxation it bounds.
+    let length = heading_aware_length(d, turn, alpha, beta, rho)
+        .max(bearing_length(alpha, rho))
+        .max(bearing_length(beta, rho));
+    let t = length / speed_max * crate::index::BOX_SLACK;
     if t.is_nan() {
         0.0
     } else {
@@ -572,8 +577,26 @@ fn length_lower_bound_lane<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V, r
     let heading = heading_aware_lanes(d, turn, alpha, beta, rho);
     let forward = pose_to_point_lanes(ax, ay, rho);
     let backward = pose_to_point_lanes(bx, by, rho);
-    let l = heading.max(forward).max(backward);
+    // Each relaxation is at least ρ times its bearing (`bearing_length`),
+    // which covers the band where `pose_to_point_lanes` answers 0.
+    let bearings = bearing_length(alpha, rho).max(bearing_length(beta, rho));
+    let l = heading.max(forward).max(backward).max(bearings);
     V::select(l.is_nan(), c(0.0), l)
+}
+
+/// `ρ·ψ`, less a relative 10⁻⁶: a lower bound on [`pose_to_point_length`]'s
+/// exact value (the shortest path to a point, any final heading) at
+/// bearing `|ψ| ≤ π` from the start. Outside the turning circles the path
+/// turns by `φ ≥ |ψ|` before its straight part (after a left turn by
+/// `φ ≤ π` the car is at bearing `φ/2` and heads along `φ`, so every point
+/// of the straight part lies at a bearing between the two; a point on the
+/// left reached by a right turn needs `φ ≥ 2π − |ψ|`); inside one the RL
+/// path is longer than `πρ`. So the Dubins length is at least `ρ` times
+/// the bearing of each pose's position from the other's frame, which
+/// holds for index cells too ([`box_time_lower_bound`]).
+#[inline(always)]
+fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
+    psi * V::splat(rho * (1.0 - 1e-6))
 }
 
 /// A lower bound on the length of every forward path of curvature at most
