@@ -123,6 +123,12 @@ fn check_box_bounds<S: System<State = [f32; N]>, const N: usize>(
         let (_, _, target) = box_and_point(&mut rng, &spans, sys.angular());
         let bp = sys.time_lower_bound(&p, &target);
         let bb = sys.time_lower_bound_box(&lo, &hi, &target);
+        let prepared = sys.time_lower_bound_box_prepared(&lo, &hi, &target, &sys.prepare(&target));
+        assert_eq!(
+            bb.to_bits(),
+            prepared.to_bits(),
+            "{name}: prepared box bound"
+        );
         assert!(
             bb <= bp,
             "{name}: box bound {bb} > point bound {bp}: box {lo:?}..{hi:?}, point {p:?}, target {target:?}"
@@ -147,6 +153,18 @@ fn box_bounds_never_exceed_the_bound_of_a_point_in_the_box() {
     let car = DubinsCar::default();
     let r = check_box_bounds("dubins", &car, [3.0, 3.0, 0.0], 200_000);
     eprintln!("dubins: mean box/point bound {r:.3}");
+    // The cell terms that use the turning circles, at the smallest and
+    // the largest turn rate of the benches (radii 2 and 1/π), boxes and
+    // targets within a few radii of each other.
+    for (turn_rate, span) in [(0.5f32, 4.0f32), (core::f32::consts::PI, 1.0)] {
+        let car = DubinsCar::new(DubinsParams {
+            turn_rate,
+            ..DubinsParams::default()
+        })
+        .unwrap();
+        let r = check_box_bounds("dubins", &car, [span, span, 0.0], 200_000);
+        eprintln!("dubins Ω = {turn_rate}: mean box/point bound {r:.3}");
+    }
     let pendulum = DoublePendulum::default();
     let r = check_box_bounds("pendulum", &pendulum, [0.0, 8.0, 0.0, 8.0], 100_000);
     eprintln!("pendulum: mean box/point bound {r:.3}");

@@ -161,6 +161,16 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         car.time_lower_bound_box(lo, hi, to)
     }
 
+    fn lower_bound_box_prepared(
+        &self,
+        car: &DubinsCar,
+        lo: &[f32; 3],
+        hi: &[f32; 3],
+        to: &PreparedState<[f32; 3]>,
+    ) -> f32 {
+        car.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
+    }
+
     fn batch_hint(&self) -> usize {
         self.batch
     }

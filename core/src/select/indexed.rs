@@ -541,9 +541,13 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         if COST && cost_lo >= self.query.cost_below {
             return f32::INFINITY;
         }
-        let score = self
-            .scorer
-            .lower_bound_box(self.system, lo, hi, self.query.target);
+        let score = if PREP {
+            self.scorer
+                .lower_bound_box_prepared(self.system, lo, hi, &self.target)
+        } else {
+            self.scorer
+                .lower_bound_box(self.system, lo, hi, self.query.target)
+        };
         if COST {
             self.choice.value_bound(score, cost_lo)
         } else {

@@ -236,6 +236,16 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
     fn lower_bound_box(&self, system: &S, lo: &S::State, hi: &S::State, to: &S::State) -> f32 {
         system.time_lower_bound_box(lo, hi, to)
     }
+
+    fn lower_bound_box_prepared(
+        &self,
+        system: &S,
+        lo: &S::State,
+        hi: &S::State,
+        to: &PreparedState<S::State>,
+    ) -> f32 {
+        system.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
+    }
 }
 
 #[cfg(all(test, feature = "embedded-weights"))]

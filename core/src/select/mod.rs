@@ -208,6 +208,19 @@ pub trait TransitionScorer<S: System> {
         0.0
     }
 
+    /// [`TransitionScorer::lower_bound_box`] with the target's [`Prepared`]
+    /// quantities (for scorers that [`prepare`](TransitionScorer::prepares)
+    /// states): the same bits. The default ignores them.
+    fn lower_bound_box_prepared(
+        &self,
+        system: &S,
+        lo: &S::State,
+        hi: &S::State,
+        to: &PreparedState<S::State>,
+    ) -> f32 {
+        self.lower_bound_box(system, lo, hi, &to.state)
+    }
+
     /// How many candidates the bounded search should collect before calling
     /// [`TransitionScorer::score_batch`]. Larger batches amortise a
     /// network's per-call cost; smaller ones let the bound tighten sooner so

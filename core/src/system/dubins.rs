@@ -43,7 +43,11 @@
 //! by it, so a tighter bound scores fewer nodes: the RL term cut the nodes
 //! the exact selector scores per query on the maze at Ω = 0.5 from 80 to
 //! 12. [`System::time_lower_bound_box`] evaluates the heading-aware formula
-//! at the smallest distance and angles over an index cell.
+//! at the smallest distance and angles over an index cell, and the
+//! backward relaxation's `ρ·β` plus the tangent from the target's nearer
+//! turning circle to the cell (`backward_tangent`): with that term the
+//! exact selector runs 6 000 RRT iterations on the maze at Ω = 0.5 in 21 %
+//! fewer instructions, the same tree.
 
 use super::{PositionGoal, Prepared, System};
 use crate::lanes::{F32x4, Lanes};
@@ -337,18 +341,35 @@ impl System for DubinsCar {
     /// arctangent approximation's error, and the result `2⁻¹⁸`, so that
     /// neither approximation nor float rounding can break that.
     fn time_lower_bound_box(&self, lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> f32 {
-        box_time_lower_bound(lo, hi, b, self.params.turn_rate, self.params.speed_max)
+        let p = self.prepare(b);
+        self.time_lower_bound_box_prepared(lo, hi, b, &p)
+    }
+
+    /// [`System::time_lower_bound_box`] with `b`'s cosine and sine from
+    /// `pb` (the same bits).
+    fn time_lower_bound_box_prepared(
+        &self,
+        lo: &[f32; 3],
+        hi: &[f32; 3],
+        b: &[f32; 3],
+        pb: &Prepared,
+    ) -> f32 {
+        let p = &self.params;
+        box_time_lower_bound(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
     }
 }
 
 /// [`System::time_lower_bound_box`] of a car with turn rate `turn_rate`
-/// and top speed `speed_max` (see [`DubinsCar`]'s implementation): never
-/// above [`DubinsCar`]'s [`System::time_lower_bound`] from a pose in the
-/// box `lo ≤ a ≤ hi` to `b`. The trailer's tractor reuses it.
+/// and top speed `speed_max` (see [`DubinsCar`]'s implementation), `b`'s
+/// heading given by its cosine and sine `cos_sin_b`: never above
+/// [`DubinsCar`]'s [`System::time_lower_bound`] from a pose in the box
+/// `lo ≤ a ≤ hi` to `b`. The larger of the heading-aware formula, `ρ·α`,
+/// and `ρ·β` plus [`backward_tangent`]. The trailer's tractor reuses it.
 pub(crate) fn box_time_lower_bound(
     lo: &[f32; 3],
     hi: &[f32; 3],
     b: &[f32; 3],
+    cos_sin_b: [f32; 2],
     turn_rate: f32,
     speed_max: f32,
 ) -> f32 {
@@ -378,12 +399,53 @@ pub(crate) fn box_time_lower_bound(
     // their error): each is `ρ` times at most the relaxation it bounds.
     let length = heading_aware_length(d, turn, alpha, beta, rho)
         .max(bearing_length(alpha, rho))
-        .max(bearing_length(beta, rho));
+        .max(bearing_length(beta, rho) + backward_tangent(lo, hi, b, cos_sin_b, rho));
     let t = length / speed_max * crate::index::BOX_SLACK;
     if t.is_nan() {
         0.0
     } else {
         t
+    }
+}
+
+/// The backward relaxation's tangent over a cell: a lower bound on
+/// `√(D² − ρ²)` (0 where `D ≤ ρ`) for every position `p` of the rectangle
+/// `[lo, hi]`, `D` being the distance from `p` to the nearer of `b`'s two
+/// turning-circle centres `b ± ρ·(−sin θ_b, cos θ_b)` (`cos_sin_b`: the
+/// heading's cosine and sine, as [`System::prepare`] gives them).
+///
+/// Why it bounds: the backward relaxation of [`length_lower_bound`] is the
+/// shortest path from `b` with its heading turned by π to `p`, any final
+/// heading, whose turning circles are `b`'s. Outside them it turns by
+/// `φ` and then drives the tangent `t = √(D² − ρ²)` from the circle on the
+/// point's side, the nearer one; `φ` is at least the bearing
+/// ([`bearing_length`]), and a path that turns the other way first has a
+/// tangent at least as long from the farther circle. Inside a circle the
+/// term is 0. So the relaxation is at least `ρ·β + t`, and `β`, `t` only
+/// shrink over the cell. `D` loses a relative and an absolute 10⁻⁵ (of
+/// `ρ`) and `t` a relative 10⁻⁵, far more than the node bound's float
+/// error in `D² − ρ²`.
+fn backward_tangent(
+    lo: &[f32; 3],
+    hi: &[f32; 3],
+    b: &[f32; 3],
+    cos_sin_b: [f32; 2],
+    rho: f32,
+) -> f32 {
+    let [cb, sb] = cos_sin_b;
+    let dist = |cx: f32, cy: f32| {
+        let dx = (lo[0] - cx).max(cx - hi[0]).max(0.0);
+        let dy = (lo[1] - cy).max(cy - hi[1]).max(0.0);
+        crate::math::sqrt(dx * dx + dy * dy)
+    };
+    let left = dist(b[0] - rho * sb, b[1] + rho * cb);
+    let right = dist(b[0] + rho * sb, b[1] - rho * cb);
+    let near = left.min(right) * (1.0 - 1e-5) - 1e-5 * rho;
+    let t2 = near * near - rho * rho;
+    if near > rho && t2 > 0.0 {
+        crate::math::sqrt(t2) * (1.0 - 1e-5)
+    } else {
+        0.0
     }
 }
 

@@ -209,6 +209,20 @@ pub trait System {
     fn time_lower_bound_box(&self, _lo: &Self::State, _hi: &Self::State, _b: &Self::State) -> f32 {
         0.0
     }
+
+    /// [`System::time_lower_bound_box`] with `b`'s [`Prepared`] quantities
+    /// `pb` ([`System::prepare`]), for systems whose cell bound reads them:
+    /// the same bits. The default ignores `pb`.
+    fn time_lower_bound_box_prepared(
+        &self,
+        lo: &Self::State,
+        hi: &Self::State,
+        b: &Self::State,
+        pb: &Prepared,
+    ) -> f32 {
+        let _ = pb;
+        self.time_lower_bound_box(lo, hi, b)
+    }
 }
 
 /// A lower bound on `|t − a|` for every `a` in `[lo, hi]` (0 inside),

@@ -590,11 +590,29 @@ impl System for Trailer {
     /// The car's box bound on the tractor's coordinates and the trailer's
     /// heading gap, each less its slack (see the module docs).
     fn time_lower_bound_box(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4]) -> f32 {
+        let pb = self.prepare(b);
+        self.time_lower_bound_box_prepared(lo, hi, b, &pb)
+    }
+
+    /// [`System::time_lower_bound_box`] with the tractor's cosine and sine
+    /// from `pb` (the same bits).
+    fn time_lower_bound_box_prepared(
+        &self,
+        lo: &[f32; 4],
+        hi: &[f32; 4],
+        b: &[f32; 4],
+        pb: &super::Prepared,
+    ) -> f32 {
         let p = &self.params;
         let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
-        let tractor =
-            dubins::box_time_lower_bound(&pose(lo), &pose(hi), &pose(b), p.turn_rate, p.speed_max)
-                * TRACTOR_SLACK;
+        let tractor = dubins::box_time_lower_bound(
+            &pose(lo),
+            &pose(hi),
+            &pose(b),
+            [pb[0], pb[1]],
+            p.turn_rate,
+            p.speed_max,
+        ) * TRACTOR_SLACK;
         let t_trailer =
             angle_gap(lo[3], hi[3], b[3]) / self.trailer_rate() * crate::index::BOX_SLACK;
         let t = tractor.max(t_trailer);
