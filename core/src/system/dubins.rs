@@ -46,7 +46,7 @@
 //! at the smallest distance and angles over an index cell, and the
 //! backward relaxation's `ρ·β` plus the tangent from the target's nearer
 //! turning circle to the cell (`backward_tangent`): with that term the
-//! exact selector runs 6 000 RRT iterations on the maze at Ω = 0.5 in 21 %
+//! exact selector runs 6 000 RRT iterations on the maze at Ω = 0.5 in 23 %
 //! fewer instructions, the same tree.
 
 use super::{PositionGoal, Prepared, System};
@@ -341,12 +341,13 @@ impl System for DubinsCar {
     /// arctangent approximation's error, and the result `2⁻¹⁸`, so that
     /// neither approximation nor float rounding can break that.
     fn time_lower_bound_box(&self, lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> f32 {
-        let p = self.prepare(b);
-        self.time_lower_bound_box_prepared(lo, hi, b, &p)
+        let p = &self.params;
+        let cos_sin_b = [cos(b[2]), sin(b[2])];
+        box_time_lower_bound(lo, hi, b, cos_sin_b, p.turn_rate, p.speed_max)
     }
 
     /// [`System::time_lower_bound_box`] with `b`'s cosine and sine from
-    /// `pb` (the same bits).
+    /// `pb` (the same bits: [`System::prepare`] computes them alike).
     fn time_lower_bound_box_prepared(
         &self,
         lo: &[f32; 3],
@@ -373,8 +374,7 @@ pub(crate) fn box_time_lower_bound(
     turn_rate: f32,
     speed_max: f32,
 ) -> f32 {
-    let dx = (lo[0] - b[0]).max(b[0] - hi[0]).max(0.0);
-    let dy = (lo[1] - b[1]).max(b[1] - hi[1]).max(0.0);
+    let (dx, dy) = rectangle_gap(lo, hi, b[0], b[1]);
     let d = crate::math::sqrt(crate::math::norm2_sq([dx, dy]));
     let rho = 1.0 / turn_rate;
     // Heading interval of the box as centre ± half-width.
@@ -433,10 +433,9 @@ fn backward_tangent(
     rho: f32,
 ) -> f32 {
     let [cb, sb] = cos_sin_b;
-    let dist = |cx: f32, cy: f32| {
-        let dx = (lo[0] - cx).max(cx - hi[0]).max(0.0);
-        let dy = (lo[1] - cy).max(cy - hi[1]).max(0.0);
-        crate::math::sqrt(dx * dx + dy * dy)
+    let dist = |x: f32, y: f32| {
+        let (dx, dy) = rectangle_gap(lo, hi, x, y);
+        crate::math::sqrt(crate::math::norm2_sq([dx, dy]))
     };
     let left = dist(b[0] - rho * sb, b[1] + rho * cb);
     let right = dist(b[0] + rho * sb, b[1] - rho * cb);
@@ -447,6 +446,16 @@ fn backward_tangent(
     } else {
         0.0
     }
+}
+
+/// How far the point `(x, y)` lies outside the rectangle `[lo, hi]` (first
+/// two coordinates) along each axis: 0 on an axis whose range holds it.
+#[inline]
+fn rectangle_gap(lo: &[f32; 3], hi: &[f32; 3], x: f32, y: f32) -> (f32, f32) {
+    (
+        (lo[0] - x).max(x - hi[0]).max(0.0),
+        (lo[1] - y).max(y - hi[1]).max(0.0),
+    )
 }
 
 /// Angular slack (radians) the box bound takes off its angles.

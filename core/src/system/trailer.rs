@@ -388,6 +388,30 @@ impl Trailer {
         p.speed_max * (1.0 + p.hitch_offset.abs() * p.turn_rate) / p.trailer_wheelbase
     }
 
+    /// [`System::time_lower_bound_box`], the tractor's heading given by its
+    /// cosine and sine `cos_sin_b`: the car's box bound on the tractor's
+    /// coordinates and the trailer's heading gap, each less its slack.
+    fn box_bound(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4], cos_sin_b: [f32; 2]) -> f32 {
+        let p = &self.params;
+        let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
+        let tractor = dubins::box_time_lower_bound(
+            &pose(lo),
+            &pose(hi),
+            &pose(b),
+            cos_sin_b,
+            p.turn_rate,
+            p.speed_max,
+        ) * TRACTOR_SLACK;
+        let t_trailer =
+            angle_gap(lo[3], hi[3], b[3]) / self.trailer_rate() * crate::index::BOX_SLACK;
+        let t = tractor.max(t_trailer);
+        if t.is_nan() {
+            0.0
+        } else {
+            t
+        }
+    }
+
     /// The time bound from the tractor's Dubins time `tractor` (before its
     /// slack) and the trailer's heading change from `a` to `b`.
     #[inline]
@@ -590,12 +614,11 @@ impl System for Trailer {
     /// The car's box bound on the tractor's coordinates and the trailer's
     /// heading gap, each less its slack (see the module docs).
     fn time_lower_bound_box(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4]) -> f32 {
-        let pb = self.prepare(b);
-        self.time_lower_bound_box_prepared(lo, hi, b, &pb)
+        self.box_bound(lo, hi, b, [cos(b[2]), sin(b[2])])
     }
 
     /// [`System::time_lower_bound_box`] with the tractor's cosine and sine
-    /// from `pb` (the same bits).
+    /// from `pb` (the same bits: [`System::prepare`] computes them alike).
     fn time_lower_bound_box_prepared(
         &self,
         lo: &[f32; 4],
@@ -603,26 +626,8 @@ impl System for Trailer {
         b: &[f32; 4],
         pb: &super::Prepared,
     ) -> f32 {
-        let p = &self.params;
-        let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
-        let tractor = dubins::box_time_lower_bound(
-            &pose(lo),
-            &pose(hi),
-            &pose(b),
-            [pb[0], pb[1]],
-            p.turn_rate,
-            p.speed_max,
-        ) * TRACTOR_SLACK;
-        let t_trailer =
-            angle_gap(lo[3], hi[3], b[3]) / self.trailer_rate() * crate::index::BOX_SLACK;
-        let t = tractor.max(t_trailer);
-        if t.is_nan() {
-            0.0
-        } else {
-            t
-        }
+        self.box_bound(lo, hi, b, [pb[0], pb[1]])
     }
-
     /// Distance to the goal disc over `v_max`, or the heading error beyond
     /// the tolerance over `Ω v_max`, whichever is larger (see the module docs).
     fn goal_time_lower_bound(&self, goal: &PositionGoal, x: &[f32; 4]) -> f32 {
