@@ -20,6 +20,16 @@
 //! evaluation written in the generic code is the order on every target. On
 //! targets without the SSE2 implementation [`F32x4`] is four scalars, so a
 //! Cortex-M computes the same bits as the host, only one lane at a time.
+//!
+//! On x86-64 CPUs with AVX2 (detected once with `cpuid`, see
+//! [`crate::nn::simd`]) the Dubins node bound, the hottest of them, runs
+//! eight lanes per instruction (`F32x8`, crate-internal): the same
+//! operations on wider registers, so the same bits again. Its operations
+//! are inlined into one `#[target_feature(enable = "avx2")]` function
+//! each; the generic code they run in therefore avoids closures, which
+//! would be compiled as separate functions without AVX and call every
+//! intrinsic out of line. On a 128-bit FPU (AMD Zen 1, which splits each
+//! 256-bit operation in two) this saves instructions, not time.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -129,6 +139,168 @@ impl Lanes for f32 {
 }
 
 pub use imp::F32x4;
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use wide::F32x8;
+
+/// Lanes that load from and store to the front of an 8-element array, so
+/// that one loop over chunks of [`Packed::WIDTH`] elements serves every
+/// width.
+pub(crate) trait Packed: Lanes {
+    /// Number of lanes.
+    const WIDTH: usize;
+    /// The first [`Packed::WIDTH`] elements of `a`.
+    fn load(a: &[f32; 8]) -> Self;
+    /// The lanes, in the first [`Packed::WIDTH`] elements (the rest 0).
+    fn store(self) -> [f32; 8];
+}
+
+impl Packed for F32x4 {
+    const WIDTH: usize = 4;
+    #[inline(always)]
+    fn load(a: &[f32; 8]) -> Self {
+        F32x4::from_array([a[0], a[1], a[2], a[3]])
+    }
+    #[inline(always)]
+    fn store(self) -> [f32; 8] {
+        let a = self.to_array();
+        [a[0], a[1], a[2], a[3], 0.0, 0.0, 0.0, 0.0]
+    }
+}
+
+/// Whether this CPU runs [`F32x8`] (AVX2, detected once with `cpuid`).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn wide_lanes() -> bool {
+    crate::nn::simd::cpu::supports(crate::nn::simd::Kernel::Avx2)
+}
+
+/// Eight lanes in one AVX register.
+///
+/// # Safety
+///
+/// The operations are safe functions around AVX intrinsics, inlined into
+/// their caller. They may only run on a CPU with AVX, which the crate
+/// ensures by using the type only inside `#[target_feature(enable =
+/// "avx2")]` functions that it calls after [`wide_lanes`] said yes. The
+/// results are those of the SSE and scalar forms bit for bit: the same
+/// IEEE operations per lane (`vmaxps`, `vminps` pick like `maxps`, `minps`;
+/// selects take whole-lane masks).
+#[cfg(target_arch = "x86_64")]
+mod wide {
+    use super::{Lanes, Packed};
+    use core::arch::x86_64::{
+        __m256, _mm256_add_ps, _mm256_and_ps, _mm256_andnot_ps, _mm256_castsi256_ps, _mm256_cmp_ps,
+        _mm256_div_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps,
+        _mm256_mul_ps, _mm256_or_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_sqrt_ps,
+        _mm256_storeu_ps, _mm256_sub_ps, _mm256_xor_ps, _CMP_EQ_OQ, _CMP_GE_OS, _CMP_GT_OS,
+        _CMP_LT_OS, _CMP_UNORD_Q,
+    };
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Eight `f32` lanes in an AVX register (see the module's safety note).
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F32x8(__m256);
+
+    // SAFETY (every block below): only reached on CPUs with AVX (see the
+    // type's docs); loads and stores touch exactly the eight `f32` of the
+    // arrays passed.
+    impl Packed for F32x8 {
+        const WIDTH: usize = 8;
+        #[inline(always)]
+        fn load(a: &[f32; 8]) -> Self {
+            F32x8(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self) -> [f32; 8] {
+            let mut a = [0.0f32; 8];
+            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), self.0) };
+            a
+        }
+    }
+
+    macro_rules! binop {
+        ($tr:ident, $f:ident, $op:ident) => {
+            impl $tr for F32x8 {
+                type Output = F32x8;
+                #[inline(always)]
+                fn $f(self, o: F32x8) -> F32x8 {
+                    F32x8(unsafe { $op(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binop!(Add, add, _mm256_add_ps);
+    binop!(Sub, sub, _mm256_sub_ps);
+    binop!(Mul, mul, _mm256_mul_ps);
+    binop!(Div, div, _mm256_div_ps);
+
+    impl Neg for F32x8 {
+        type Output = F32x8;
+        #[inline(always)]
+        fn neg(self) -> F32x8 {
+            let sign = unsafe { _mm256_castsi256_ps(_mm256_set1_epi32(i32::MIN)) };
+            F32x8(unsafe { _mm256_xor_ps(self.0, sign) })
+        }
+    }
+
+    impl Lanes for F32x8 {
+        type Mask = __m256;
+
+        #[inline(always)]
+        fn splat(v: f32) -> Self {
+            F32x8(unsafe { _mm256_set1_ps(v) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            let mag = unsafe { _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)) };
+            F32x8(unsafe { _mm256_and_ps(self.0, mag) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F32x8(unsafe { _mm256_sqrt_ps(self.0) })
+        }
+        /// `vmaxps dst, a, b` gives `a > b ? a : b`, as `maxps`.
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            F32x8(unsafe { _mm256_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            F32x8(unsafe { _mm256_min_ps(self.0, o.0) })
+        }
+        // The ordered, signalling predicates are those of `cmpltps` and
+        // friends; which exception they raise does not change the mask.
+        #[inline(always)]
+        fn gt(self, o: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_GT_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_LT_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn is_nan(self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0) }
+        }
+        #[inline(always)]
+        fn select(m: __m256, a: Self, b: Self) -> Self {
+            F32x8(unsafe { _mm256_or_ps(_mm256_and_ps(m, a.0), _mm256_andnot_ps(m, b.0)) })
+        }
+        #[inline(always)]
+        fn any(m: __m256) -> bool {
+            unsafe { _mm256_movemask_ps(m) != 0 }
+        }
+    }
+}
 
 #[cfg(target_arch = "x86_64")]
 mod imp {
@@ -474,5 +646,92 @@ mod tests {
         assert!(Lanes::min(1.0, f32::NAN).is_nan());
         assert_eq!(Lanes::max(-0.0f32, 0.0).to_bits(), 0.0f32.to_bits());
         assert_eq!(Lanes::max(0.0f32, -0.0).to_bits(), (-0.0f32).to_bits());
+    }
+    /// Every operation of [`F32x8`] on eight random or special pairs,
+    /// against the scalar one per lane, inside an AVX2 function (the only
+    /// place the type may run).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn eight_lanes_equal_eight_scalars_bit_for_bit() {
+        /// Each operation's eight lanes, then the masks as 1/0 lanes.
+        #[target_feature(enable = "avx2")]
+        unsafe fn ops(a: &[f32; 8], b: &[f32; 8]) -> [[f32; 8]; 13] {
+            let (va, vb) = (F32x8::load(a), F32x8::load(b));
+            let (one, zero) = (F32x8::splat(1.0), F32x8::splat(0.0));
+            let mask = |m| F32x8::select(m, one, zero).store();
+            [
+                (va + vb).store(),
+                (va - vb).store(),
+                (va * vb).store(),
+                (va / vb).store(),
+                va.max(vb).store(),
+                va.min(vb).store(),
+                va.abs().sqrt().store(),
+                (-va).store(),
+                mask(va.lt(vb)),
+                mask(va.gt(vb)),
+                mask(va.ge(vb)),
+                mask(va.eq(vb)),
+                mask(va.is_nan()),
+            ]
+        }
+        if !wide_lanes() {
+            // Nothing to compare on a CPU without AVX2: the type never runs.
+            return;
+        }
+        let scalar: [fn(f32, f32) -> f32; 13] = [
+            |x, y| x + y,
+            |x, y| x - y,
+            |x, y| x * y,
+            |x, y| x / y,
+            Lanes::max,
+            Lanes::min,
+            |x, _| Lanes::sqrt(Lanes::abs(x)),
+            |x, _| -x,
+            |x, y| f32::from(u8::from(x < y)),
+            |x, y| f32::from(u8::from(x > y)),
+            |x, y| f32::from(u8::from(x >= y)),
+            |x, y| f32::from(u8::from(x == y)),
+            |x, _| f32::from(u8::from(x.is_nan())),
+        ];
+        let mut rng = crate::rng::Rng::seed(22);
+        for round in 0..20_000 {
+            let mut a = [0.0f32; 8];
+            let mut b = [0.0f32; 8];
+            for k in 0..8 {
+                a[k] = if round % 3 == 0 {
+                    SPECIAL[rng.below(12) as usize]
+                } else {
+                    rng.range(-10.0, 10.0)
+                };
+                b[k] = if round % 5 == 0 {
+                    SPECIAL[rng.below(12) as usize]
+                } else {
+                    rng.range(-10.0, 10.0)
+                };
+            }
+            // SAFETY: the CPU runs AVX2 (checked above).
+            let got = unsafe { ops(&a, &b) };
+            for (i, (lanes, f)) in got.iter().zip(scalar).enumerate() {
+                for k in 0..8 {
+                    assert_eq!(
+                        lanes[k].to_bits(),
+                        f(a[k], b[k]).to_bits(),
+                        "op {i}: {} {}",
+                        a[k],
+                        b[k]
+                    );
+                }
+            }
+            let any = (0..8).any(|k| a[k] < b[k]);
+            // SAFETY: as above.
+            let got_any = unsafe { any_lt(&a, &b) };
+            assert_eq!(got_any, any);
+        }
+
+        #[target_feature(enable = "avx2")]
+        unsafe fn any_lt(a: &[f32; 8], b: &[f32; 8]) -> bool {
+            F32x8::any(F32x8::load(a).lt(F32x8::load(b)))
+        }
     }
 }

@@ -576,7 +576,8 @@ pub(crate) fn length_lower_bound_offset(
 /// [`length_lower_bound`] of many poses `from[i]` (prepared `pf[i]`) to
 /// one pose `to`, into `out[i]`, for `i` below the shortest slice: the
 /// same bits as one call each, four poses per step through [`F32x4`]
-/// (one SSE2 instruction per operation on x86-64).
+/// (one SSE2 instruction per operation on x86-64), or eight through
+/// `F32x8` on x86-64 CPUs with AVX2 (detected once).
 #[inline]
 pub fn length_lower_bounds(
     from: &[[f32; 3]],
@@ -603,10 +604,72 @@ pub(crate) fn length_lower_bounds_of<X>(
     out: &mut [f32],
     xy: impl Fn(&X) -> [f32; 2],
 ) {
-    let (cb, sb) = (F32x4::splat(pt[0]), F32x4::splat(pt[1]));
-    for ((xs, ps), os) in from.chunks(4).zip(pf.chunks(4)).zip(out.chunks_mut(4)) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::lanes::wide_lanes() {
+        // SAFETY: the CPU runs AVX2 (just checked).
+        unsafe { length_lower_bounds_wide(from, pf, to, pt, rho, out, &xy) };
+        return;
+    }
+    length_lower_bounds_in::<F32x4, X>(from, pf, to, pt, rho, out, &xy);
+}
+
+/// [`length_lower_bounds_of`] eight poses per step ([`F32x8`]), a last
+/// group of at most four through [`F32x4`]: the same bits, as every lane
+/// computes what one scalar would.
+///
+/// # Safety
+/// The CPU supports AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn length_lower_bounds_wide<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    out: &mut [f32],
+    xy: &impl Fn(&X) -> [f32; 2],
+) {
+    let n = from.len().min(pf.len()).min(out.len());
+    // Full groups of eight, and a rest of five to seven; four or fewer
+    // left go through four lanes.
+    let wide = if n % 8 > 4 { n } else { n - n % 8 };
+    length_lower_bounds_in::<crate::lanes::F32x8, X>(
+        &from[..wide],
+        &pf[..wide],
+        to,
+        pt,
+        rho,
+        &mut out[..wide],
+        xy,
+    );
+    length_lower_bounds_in::<F32x4, X>(
+        &from[wide..n],
+        &pf[wide..n],
+        to,
+        pt,
+        rho,
+        &mut out[wide..n],
+        xy,
+    );
+}
+
+/// [`length_lower_bounds_of`] on lanes `V`, `V::WIDTH` poses per step.
+#[inline(always)]
+fn length_lower_bounds_in<V: crate::lanes::Packed, X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    out: &mut [f32],
+    xy: &impl Fn(&X) -> [f32; 2],
+) {
+    let w = V::WIDTH;
+    let (cb, sb) = (V::splat(pt[0]), V::splat(pt[1]));
+    for ((xs, ps), os) in from.chunks(w).zip(pf.chunks(w)).zip(out.chunks_mut(w)) {
         let n = xs.len().min(ps.len()).min(os.len());
-        let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 4], [0.0f32; 4], [1.0f32; 4], [0.0f32; 4]);
+        let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 8], [0.0f32; 8], [1.0f32; 8], [0.0f32; 8]);
         for k in 0..n {
             let p = xy(&xs[k]);
             dx[k] = to[0] - p[0];
@@ -615,15 +678,15 @@ pub(crate) fn length_lower_bounds_of<X>(
             sa[k] = ps[k][1];
         }
         let l = length_lower_bound_lane(
-            F32x4::from_array(dx),
-            F32x4::from_array(dy),
-            F32x4::from_array(ca),
-            F32x4::from_array(sa),
+            V::load(&dx),
+            V::load(&dy),
+            V::load(&ca),
+            V::load(&sa),
             cb,
             sb,
             rho,
         )
-        .to_array();
+        .store();
         os[..n].copy_from_slice(&l[..n]);
     }
 }
@@ -714,21 +777,13 @@ fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
     // result is replaced by 0 below.
     let tl = (dl2 - r2).sqrt();
     let tr = (dr2 - r2).sqrt();
-    let eps = c(ATAN2_APPROX_ERROR);
     // φ = angle(p − c) + atan(ρ/t) is the angle of the product of the
     // complex numbers (p − c) and (t + iρ): one arctangent.
-    let phi = |cx: V, cy: V, t: V| {
-        let raw = atan2_lanes(cx * r + cy * t, cx * t - cy * r);
-        V::select(
-            raw.ge(-eps),
-            (raw - eps).max(c(0.0)),
-            raw - eps + c(crate::math::TAU),
-        )
-    };
     // LS: centre (0, ρ); RS: the mirror image, centre (0, −ρ) seen from the
-    // mirrored point (x, −y).
-    let left = r * phi(x, yl, tl) + tl;
-    let right = r * phi(x, -yr, tr) + tr;
+    // mirrored point (x, −y). (Plain calls, no closures: the lanes must
+    // inline into a caller compiled for wider registers.)
+    let left = r * tangent_turn(x, yl, tl, r) + tl;
+    let right = r * tangent_turn(x, -yr, tr, r) + tr;
     let l = left.min(right) * c(1.0 - 1e-6);
     // Inside the left circle the shortest path is a right turn then a left
     // one (`inside_left_circle_lanes`); on a thin band inside the circle's
@@ -774,24 +829,47 @@ fn inside_left_circle_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
     let cos_d = cos_d.min(c(1.0));
     let sin_d = (c(1.0) - cos_d * cos_d).max(c(0.0)).sqrt();
     let (hx, hy) = (qx / dq, qy / dq);
+    let h = [hx, hy, cos_d, sin_d];
+    let q = [qx, qy];
+    rl_length(c(1.0), h, q, r).min(rl_length(c(-1.0), h, q, r)) * c(1.0 - 1e-6)
+}
+
+/// The RL length of [`inside_left_circle_lanes`] for the solution
+/// `s = ±1`: `u = q̂` (`h = [q̂x, q̂y, cos δ, sin δ]`) rotated by `s·δ`.
+#[inline(always)]
+fn rl_length<V: Lanes>(s: V, h: [V; 4], q: [V; 2], r: V) -> V {
+    let [hx, hy, cos_d, sin_d] = h;
+    let [qx, qy] = q;
+    let two = V::splat(2.0);
+    let ux = hx * cos_d - s * hy * sin_d;
+    let uy = s * hx * sin_d + hy * cos_d;
+    let a = turn_lower(atan2_lanes(ux, uy));
+    let (wx, wy) = (qx - two * r * ux, qy - two * r * uy);
+    let b = turn_lower(atan2_lanes(uy * wx - ux * wy, -(ux * wx + uy * wy)));
+    r * (a + b)
+}
+
+/// `φ` of [`pose_to_point_lanes`] for the circle centre offset `(cx, cy)`
+/// and tangent `t`: the angle of `(c + i·…)·(t + iρ)`, as a turn in
+/// `[0, 2π)` ([`turn_lower`]).
+#[inline(always)]
+fn tangent_turn<V: Lanes>(cx: V, cy: V, t: V, r: V) -> V {
+    turn_lower(atan2_lanes(cx * r + cy * t, cx * t - cy * r))
+}
+
+/// A lower bound on the turn `φ ∈ [0, 2π)` congruent to an angle whose
+/// approximation `raw` ([`atan2_lanes`], within `ε`) is given: where `raw`
+/// is at least `−ε`, `max(raw − ε, 0)` (a true value just below 0 wraps
+/// to almost 2π, which that is below too), elsewhere `raw − ε + 2π`.
+#[inline(always)]
+fn turn_lower<V: Lanes>(raw: V) -> V {
+    let c = V::splat;
     let eps = c(ATAN2_APPROX_ERROR);
-    let wrap = |raw: V| {
-        V::select(
-            raw.ge(-eps),
-            (raw - eps).max(c(0.0)),
-            raw - eps + c(crate::math::TAU),
-        )
-    };
-    let length = |s: V| {
-        // u = q̂ rotated by s·δ.
-        let ux = hx * cos_d - s * hy * sin_d;
-        let uy = s * hx * sin_d + hy * cos_d;
-        let a = wrap(atan2_lanes(ux, uy));
-        let (wx, wy) = (qx - c(2.0) * r * ux, qy - c(2.0) * r * uy);
-        let b = wrap(atan2_lanes(uy * wx - ux * wy, -(ux * wx + uy * wy)));
-        r * (a + b)
-    };
-    length(c(1.0)).min(length(c(-1.0))) * c(1.0 - 1e-6)
+    V::select(
+        raw.ge(-eps),
+        (raw - eps).max(c(0.0)),
+        raw - eps + c(crate::math::TAU),
+    )
 }
 
 /// The arc of directions from points of the rectangle `[lo, hi]` (first
@@ -832,6 +910,82 @@ mod tests {
             ..Default::default()
         })
         .unwrap()
+    }
+
+    /// The node bound on eight lanes (AVX2, where the CPU has it), on four
+    /// and on one give the same bits, for every batch length up to 21 (full
+    /// groups of eight, rests of one to seven), random poses at ρ = 0.5, 2
+    /// and 1/π and special values: the selection and the trees cannot
+    /// depend on the CPU.
+    #[test]
+    fn wide_narrow_and_scalar_node_bounds_agree_bit_for_bit() {
+        let mut rng = Rng::seed(23);
+        let special = [0.0, -0.0, 1e-30, 1e30, f32::NAN, f32::INFINITY, -1.0, 2.0];
+        for round in 0..3_000 {
+            let rho = [0.5, 2.0, 1.0 / PI][round % 3];
+            let n = round % 22;
+            let mut from = [[0.0f32; 3]; 21];
+            let mut pf = [[0.0f32; 4]; 21];
+            for (x, p) in from.iter_mut().zip(pf.iter_mut()).take(n) {
+                *x = if round % 7 == 0 && rng.below(3) == 0 {
+                    let (i, j) = (rng.below(8) as usize, rng.below(8) as usize);
+                    [special[i], special[j], rng.range(-PI, PI)]
+                } else {
+                    let r = rng.range(0.0, 4.0 * rho);
+                    let a = rng.range(-PI, PI);
+                    [r * cos(a), r * sin(a), rng.range(-PI, PI)]
+                };
+                *p = [cos(x[2]), sin(x[2]), 0.0, 0.0];
+            }
+            let to = [
+                rng.range(-0.5, 0.5),
+                rng.range(-0.5, 0.5),
+                rng.range(-PI, PI),
+            ];
+            let pt = [cos(to[2]), sin(to[2]), 0.0, 0.0];
+            let xy = |x: &[f32; 3]| [x[0], x[1]];
+            let mut narrow = [0.0f32; 21];
+            length_lower_bounds_in::<F32x4, [f32; 3]>(
+                &from[..n],
+                &pf[..n],
+                [to[0], to[1]],
+                &pt,
+                rho,
+                &mut narrow[..n],
+                &xy,
+            );
+            let mut any = [0.0f32; 21];
+            length_lower_bounds(&from[..n], &pf[..n], &to, &pt, rho, &mut any[..n]);
+            for i in 0..n {
+                let one = length_lower_bound(&from[i], &pf[i], &to, &pt, rho);
+                assert_eq!(narrow[i].to_bits(), one.to_bits(), "4 lanes, {:?}", from[i]);
+                assert_eq!(any[i].to_bits(), one.to_bits(), "dispatched, {:?}", from[i]);
+            }
+            #[cfg(target_arch = "x86_64")]
+            if crate::lanes::wide_lanes() {
+                let mut wide = [0.0f32; 21];
+                // SAFETY: the CPU runs AVX2 (checked).
+                unsafe {
+                    length_lower_bounds_wide(
+                        &from[..n],
+                        &pf[..n],
+                        [to[0], to[1]],
+                        &pt,
+                        rho,
+                        &mut wide[..n],
+                        &xy,
+                    )
+                };
+                for i in 0..n {
+                    assert_eq!(
+                        wide[i].to_bits(),
+                        narrow[i].to_bits(),
+                        "8 lanes, {:?}",
+                        from[i]
+                    );
+                }
+            }
+        }
     }
 
     #[test]
