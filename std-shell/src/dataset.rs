@@ -286,6 +286,13 @@ pub struct PairSampling {
     pub r_min: f32,
     /// Largest local offset radius, in m.
     pub r_max: f32,
+    /// Fraction of pairs whose goal is **reachable**: the end of a forward
+    /// path of two arcs from the start (each of a curvature uniform in
+    /// `[−0.9 Ω, 0.9 Ω]`, total length log-uniform in `[r_min, r_max]`), so that
+    /// the cost is at most the path's length however close the goal is.
+    /// Uniform goal headings almost never give such pairs, yet they are
+    /// the cheap transitions a planner's queries turn on. Default 0.
+    pub reachable_share: f32,
 }
 
 impl Default for PairSampling {
@@ -296,6 +303,7 @@ impl Default for PairSampling {
             uniform_share: 0.2,
             r_min: 0.02,
             r_max: 10.0 * std::f32::consts::SQRT_2,
+            reachable_share: 0.0,
         }
     }
 }
@@ -306,21 +314,30 @@ impl PairSampling {
         let ok = self.extent.is_finite()
             && self.extent > 0.0
             && (0.0..=1.0).contains(&self.uniform_share)
+            && (0.0..=1.0).contains(&self.reachable_share)
             && self.r_min.is_finite()
             && self.r_min > 0.0
             && self.r_max.is_finite()
             && self.r_max >= self.r_min;
         if !ok {
-            bail!("pair sampling needs extent > 0, uniform_share in [0, 1], 0 < r_min <= r_max: {self:?}");
+            bail!("pair sampling needs extent > 0, uniform_share and reachable_share in [0, 1], 0 < r_min <= r_max: {self:?}");
         }
         Ok(())
     }
 
-    /// Draws one Dubins pair `(start, goal)`.
-    pub fn sample_dubins(&self, rng: &mut Rng) -> ([f32; 3], [f32; 3]) {
+    /// Draws one Dubins pair `(start, goal)` for a car of turn rate
+    /// `turn_rate` (only reachable goals depend on it). With
+    /// `reachable_share` 0 no draw is spent on it, so such sets are the
+    /// ones made before it existed.
+    pub fn sample_dubins(&self, rng: &mut Rng, turn_rate: f32) -> ([f32; 3], [f32; 3]) {
         use std::f32::consts::PI;
         let e = self.extent;
         let a = [rng.range(0.0, e), rng.range(0.0, e), rng.range(-PI, PI)];
+        if self.reachable_share > 0.0 && rng.chance(self.reachable_share) {
+            if let Some((b, _)) = self.reachable_goal(rng, &a, turn_rate) {
+                return (a, b);
+            }
+        }
         let uniform = |rng: &mut Rng| [rng.range(0.0, e), rng.range(0.0, e)];
         let p = if rng.chance(self.uniform_share) {
             uniform(rng)
@@ -340,6 +357,49 @@ impl PairSampling {
         };
         (a, [p[0], p[1], rng.range(-PI, PI)])
     }
+
+    /// The end of a random two-arc forward path from `a` that stays in the
+    /// box (up to 64 tries; `None` if none did), heading wrapped.
+    /// Also returns the length driven.
+    fn reachable_goal(
+        &self,
+        rng: &mut Rng,
+        a: &[f32; 3],
+        turn_rate: f32,
+    ) -> Option<([f32; 3], f32)> {
+        let e = self.extent;
+        let ratio = self.r_max / self.r_min;
+        for _ in 0..64 {
+            let length = self.r_min * ratio.powf(rng.unit());
+            let first = length * rng.unit();
+            let mut x = *a;
+            for l in [first, length - first] {
+                // 0.9 Ω at most: a goal on the edge of what a short path
+                // reaches would cost a loop after rounding.
+                let k = 0.9 * turn_rate;
+                x = drive_arc(&x, rng.range(-k, k), l);
+            }
+            if (0.0..=e).contains(&x[0]) && (0.0..=e).contains(&x[1]) {
+                return Some(([x[0], x[1], l4kde_core::math::wrap_angle(x[2])], length));
+            }
+        }
+        None
+    }
+}
+
+/// The pose after driving `length` forward from `x` at curvature `k`: the
+/// chord `length·sinc(h)` at heading `θ + h`, `h = k·length/2` (stable for
+/// short and straight arcs), in f64.
+fn drive_arc(x: &[f32; 3], k: f32, length: f32) -> [f32; 3] {
+    let (k, l, th) = (f64::from(k), f64::from(length), f64::from(x[2]));
+    let h = 0.5 * k * l;
+    let sinc = if h.abs() < 1e-8 { 1.0 } else { h.sin() / h };
+    let chord = l * sinc;
+    [
+        (f64::from(x[0]) + chord * (th + h).cos()) as f32,
+        (f64::from(x[1]) + chord * (th + h).sin()) as f32,
+        (th + 2.0 * h) as f32,
+    ]
 }
 
 /// Where the labels of `l4kde dataset` come from (`--labels`).
@@ -685,7 +745,7 @@ pub fn generate_dubins_rows(
             let mut done = 0;
             while done < keep.end {
                 let w = opts.turn_rates[rng.below(opts.turn_rates.len() as u32) as usize];
-                let (a, b) = opts.sampling.sample_dubins(&mut rng);
+                let (a, b) = opts.sampling.sample_dubins(&mut rng, w);
                 let params = DubinsParams {
                     turn_rate: w,
                     ..DubinsParams::default()
@@ -1273,7 +1333,7 @@ mod tests {
         let n = 20_000;
         let mut under1 = 0;
         for _ in 0..n {
-            let (a, b) = s.sample_dubins(&mut rng);
+            let (a, b) = s.sample_dubins(&mut rng, 1.0);
             assert!((0.0..=10.0).contains(&b[0]) && (0.0..=10.0).contains(&b[1]));
             if ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt() < 1.0 {
                 under1 += 1;
@@ -1282,6 +1342,65 @@ mod tests {
         let frac = under1 as f32 / n as f32;
         // Log-uniform over [0.02, 14.1] with box rejection, 80 % local.
         assert!((0.3..0.6).contains(&frac), "{frac}");
+    }
+
+    /// Reachable goals cost at most the path driven to them (the exact
+    /// Dubins time at the pair's turn rate) and lie in the box, and at
+    /// share 0.5 far more pairs are cheap than without them.
+    #[test]
+    fn reachable_goals_are_cheap_in_the_box_and_at_their_share() {
+        use std::f32::consts::PI;
+        let zero = PairSampling::default();
+        let s = PairSampling {
+            reachable_share: 1.0,
+            ..PairSampling::default()
+        };
+        let mut rng = Rng::seed(7);
+        for i in 0..4000 {
+            let w = [0.5, 1.38, PI][i % 3];
+            let params = DubinsParams {
+                turn_rate: w,
+                ..DubinsParams::default()
+            };
+            let a = [
+                rng.range(0.0, 10.0),
+                rng.range(0.0, 10.0),
+                rng.range(-PI, PI),
+            ];
+            let Some((b, length)) = s.reachable_goal(&mut rng, &a, w) else {
+                continue;
+            };
+            assert!((0.0..=10.0).contains(&b[0]) && (0.0..=10.0).contains(&b[1]));
+            assert!((-PI..PI).contains(&b[2]), "{b:?}");
+            let c = dubins_cost(&params, &a, &b).unwrap();
+            assert!(
+                c <= length * (1.0 + 1e-4) + 1e-3,
+                "cost {c} above the driven {length}"
+            );
+        }
+        // Half reachable, half as before: the cheap share shows in the costs.
+        let half = PairSampling {
+            reachable_share: 0.5,
+            ..PairSampling::default()
+        };
+        let cheap = |s: &PairSampling| {
+            let mut rng = Rng::seed(8);
+            let p = DubinsParams {
+                turn_rate: 0.5,
+                ..DubinsParams::default()
+            };
+            (0..4000)
+                .filter(|_| {
+                    let (a, b) = s.sample_dubins(&mut rng, 0.5);
+                    let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                    // Cheaper than half a loop beyond the distance.
+                    dubins_cost(&p, &a, &b).unwrap() < d + 2.0
+                })
+                .count() as f32
+                / 4000.0
+        };
+        let (before, after) = (cheap(&zero), cheap(&half));
+        assert!(after > before + 0.3, "cheap pairs {before} → {after}");
     }
 
     #[test]

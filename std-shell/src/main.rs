@@ -394,6 +394,10 @@ struct DatasetArgs {
     /// Fraction of pairs whose goal is uniform in the box (the rest are local).
     #[arg(long, value_name = "FRACTION", default_value_t = 0.2)]
     uniform_share: f32,
+    /// Fraction of pairs whose goal is the end of a random forward path of
+    /// two arcs from the start (`dubins` only; see `PairSampling`).
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.0)]
+    reachable_share: f32,
     /// Write only part K of N (1-based) of the pairs this command writes
     /// without it: rows ⌊(K−1)·samples/N⌋ to ⌊K·samples/N⌋, so the N files
     /// in order hold the same rows (`dubins` only).
@@ -427,6 +431,7 @@ fn make_dataset(a: DatasetArgs) -> Result<()> {
         sampling: PairSampling {
             extent: a.extent,
             uniform_share: a.uniform_share,
+            reachable_share: a.reachable_share,
             r_max: a.extent * std::f32::consts::SQRT_2,
             ..PairSampling::default()
         },
