@@ -29,7 +29,10 @@
 //! each; the generic code they run in therefore avoids closures, which
 //! would be compiled as separate functions without AVX and call every
 //! intrinsic out of line. On a 128-bit FPU (AMD Zen 1, which splits each
-//! 256-bit operation in two) this saves instructions, not time.
+//! 256-bit operation in two) this saves instructions, not time. Only on
+//! x86-64 are those helpers `#[inline(always)]`: on a Cortex-M, where
+//! [`F32x4`] is four scalars, forcing them inline grew the Cortex-M3
+//! image by 14 KB, past its 256 KB of flash.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 

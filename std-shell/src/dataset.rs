@@ -74,7 +74,12 @@
 //! * with probability `uniform_share` (default 0.2) a **global** goal drawn
 //!   uniformly in the box, which covers the long-range queries;
 //! * the goal heading uniform in `[-π, π)` in both cases (samples carry
-//!   random headings).
+//!   random headings);
+//! * optionally (`reachable_share`, `--reachable-share`, default 0), before
+//!   the two cases above, a **reachable** goal: the end of a random forward
+//!   path of two arcs from the start, cheap at every distance (uniform
+//!   headings almost never give such pairs). Tried for the car's network
+//!   and not shipped: the README's Status has the numbers.
 //!
 //! Measured on the default 1 M-pair set: median start–goal distance 0.50 m,
 //! 25 % of pairs closer than 0.1 m, 60 % closer than 1 m, 82 % closer than

@@ -836,7 +836,8 @@ fn inside_left_circle_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
 
 /// The RL length of [`inside_left_circle_lanes`] for the solution
 /// `s = ±1`: `u = q̂` (`h = [q̂x, q̂y, cos δ, sin δ]`) rotated by `s·δ`.
-#[inline(always)]
+#[cfg_attr(target_arch = "x86_64", inline(always))]
+#[cfg_attr(not(target_arch = "x86_64"), inline)]
 fn rl_length<V: Lanes>(s: V, h: [V; 4], q: [V; 2], r: V) -> V {
     let [hx, hy, cos_d, sin_d] = h;
     let [qx, qy] = q;
@@ -852,7 +853,8 @@ fn rl_length<V: Lanes>(s: V, h: [V; 4], q: [V; 2], r: V) -> V {
 /// `φ` of [`pose_to_point_lanes`] for the circle centre offset `(cx, cy)`
 /// and tangent `t`: the angle of `(c + i·…)·(t + iρ)`, as a turn in
 /// `[0, 2π)` ([`turn_lower`]).
-#[inline(always)]
+#[cfg_attr(target_arch = "x86_64", inline(always))]
+#[cfg_attr(not(target_arch = "x86_64"), inline)]
 fn tangent_turn<V: Lanes>(cx: V, cy: V, t: V, r: V) -> V {
     turn_lower(atan2_lanes(cx * r + cy * t, cx * t - cy * r))
 }
@@ -861,7 +863,8 @@ fn tangent_turn<V: Lanes>(cx: V, cy: V, t: V, r: V) -> V {
 /// approximation `raw` ([`atan2_lanes`], within `ε`) is given: where `raw`
 /// is at least `−ε`, `max(raw − ε, 0)` (a true value just below 0 wraps
 /// to almost 2π, which that is below too), elsewhere `raw − ε + 2π`.
-#[inline(always)]
+#[cfg_attr(target_arch = "x86_64", inline(always))]
+#[cfg_attr(not(target_arch = "x86_64"), inline)]
 fn turn_lower<V: Lanes>(raw: V) -> V {
     let c = V::splat;
     let eps = c(ATAN2_APPROX_ERROR);
