@@ -20,10 +20,11 @@ timeout_s="${L4KDE_QEMU_TIMEOUT:-600}"
 out="$here/target/qemu"
 mkdir -p "$out"
 
-# QEMU board name and Rust target
+# QEMU board name, Rust target and Cargo profile (Cargo.toml says why the
+# lm3s6965evb has its own)
 boards=(
-  "mps2-an386 thumbv7em-none-eabihf"
-  "lm3s6965evb thumbv7m-none-eabi"
+  "mps2-an386 thumbv7em-none-eabihf release"
+  "lm3s6965evb thumbv7m-none-eabi lm3s6965"
 )
 
 now() { echo "${EPOCHREALTIME/,/.}"; }
@@ -58,8 +59,8 @@ fi
 failed=0
 summary=()
 for entry in "${boards[@]}"; do
-  read -r board target <<<"$entry"
-  elf="$here/target/$target/release/l4kde-firmware"
+  read -r board target profile <<<"$entry"
+  elf="$here/target/$target/$profile/l4kde-firmware"
   qemu=(qemu-system-arm -machine "$board" -nographic
         -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf")
 
@@ -67,7 +68,7 @@ for entry in "${boards[@]}"; do
   t=$(now)
   # From the crate's folder, so that its .cargo/config.toml (the flip-link
   # linker) applies.
-  (cd "$here" && cargo build --release --quiet --target "$target")
+  (cd "$here" && cargo build --profile "$profile" --quiet --target "$target")
   echo "   $(since "$t") s"
   stack_top=$(address_of "$elf" _stack_start)
   statics=$(address_of "$elf" __sdata)

@@ -70,13 +70,22 @@ static mut HANDLER_STACK: [u64; HANDLER_STACK_BYTES / 8] = [0; HANDLER_STACK_BYT
 /// Bytes at the bottom of RAM that the MPU makes inaccessible.
 const GUARD_BYTES: usize = 32;
 
+/// Bytes below RAM that a second MPU region makes inaccessible (at most;
+/// fewer if the bottom of RAM is not aligned to this).
+const BELOW_RAM_GUARD_BYTES: u32 = 64 * 1024;
+
 /// Makes an overflow fault where flip-link put the RAM boundary, and keeps
 /// the handlers running when it does:
 ///
 /// * QEMU ignores writes to the unmapped addresses below RAM (checked:
-///   they are logged as "rejected" and execution goes on), so an MPU
-///   region makes the lowest [`GUARD_BYTES`] of RAM – the end of the
-///   stack – inaccessible; every other address keeps the default map;
+///   they are logged as "rejected" and execution goes on) and reads zeros
+///   there, so an MPU region makes the lowest [`GUARD_BYTES`] of RAM – the
+///   end of the stack – inaccessible, and a second one the
+///   [`BELOW_RAM_GUARD_BYTES`] below RAM: a frame larger than the first
+///   guard would step over it and run on with zeros (seen: the
+///   lm3s6965evb's learned run built with `opt-level = "s"`, which needs
+///   three times the stack, read a weights checksum of 0); every other
+///   address keeps the default map;
 /// * the thread (`main`) moves to the process stack pointer at its
 ///   current value, and exceptions get their own stack, so a fault entry
 ///   that cannot push onto the overflowed stack still has a handler stack.
@@ -89,15 +98,26 @@ fn protect_stack() {
     // SAFETY: the MPU registers (RNR, RBAR, RASR, CTRL at 0xE000_ED98..A0,
     // 0xE000_ED94) exist on every Cortex-M3/M4 with an MPU, which both
     // boards have. Region 0 covers `GUARD_BYTES` at `_stack_end` (the
-    // bottom of RAM, 32-byte aligned as the region size requires) with no
-    // access (AP = 0) and no execution; PRIVDEFENA keeps the default map
-    // elsewhere for this privileged code.
+    // bottom of RAM, 32-byte aligned as the region size requires) and
+    // region 1 the addresses just below it, both with no access (AP = 0)
+    // and no execution; PRIVDEFENA keeps the default map elsewhere for
+    // this privileged code.
     unsafe {
         let base = core::ptr::addr_of!(_stack_end) as u32;
         let size_field = (GUARD_BYTES.trailing_zeros() - 1) << 1;
         core::ptr::write_volatile(0xE000_ED98 as *mut u32, 0);
         core::ptr::write_volatile(0xE000_ED9C as *mut u32, base & !31);
         core::ptr::write_volatile(0xE000_EDA0 as *mut u32, (1 << 28) | size_field | 1);
+        // Region 1: the largest power of two up to BELOW_RAM_GUARD_BYTES
+        // that the bottom of RAM is aligned to, just below it (a region's
+        // base must be aligned to its size).
+        let below = BELOW_RAM_GUARD_BYTES.min(1 << base.trailing_zeros().min(31));
+        if below >= 32 && base >= below {
+            let size_field = (below.trailing_zeros() - 1) << 1;
+            core::ptr::write_volatile(0xE000_ED98 as *mut u32, 1);
+            core::ptr::write_volatile(0xE000_ED9C as *mut u32, base - below);
+            core::ptr::write_volatile(0xE000_EDA0 as *mut u32, (1 << 28) | size_field | 1);
+        }
         core::ptr::write_volatile(0xE000_ED94 as *mut u32, 0b101);
         asm!("dsb", "isb", options(nomem, nostack, preserves_flags));
     }
@@ -210,6 +230,21 @@ fn main() -> ! {
         let elapsed = ticks().saturating_sub(t0);
         let stack = stack_peak();
         peak = peak.max(stack);
+        // Checked before the result: a run whose stack ran out may have
+        // failed, or printed a wrong line, because of it.
+        if stack_exhausted(stack) {
+            hprintln!(
+                "error: {} {} {} seed={} used {} of the stack's {} bytes (within {} of its end): its frames may have stepped over the MPU guard",
+                run.scene.name(),
+                run.planner.name(),
+                run.selector.name(),
+                run.seed,
+                stack,
+                stack_bytes(),
+                STACK_RESERVE
+            );
+            fail();
+        }
         match result {
             Ok(result) => {
                 hprintln!("{}", result);
@@ -353,6 +388,27 @@ fn stack_region() -> (usize, usize) {
     (end + GUARD_BYTES, top)
 }
 
+/// Bytes of the stack region (above the MPU guard).
+fn stack_bytes() -> usize {
+    let (free_start, top) = stack_region();
+    top - free_start
+}
+
+/// Bytes of stack a run must leave unused. The MPU guard is only
+/// [`GUARD_BYTES`] long, so a frame larger than that can step over it:
+/// its writes below RAM are ignored by QEMU and its reads return zeros,
+/// and the run goes on with wrong data instead of faulting (seen with
+/// `opt-level = "s"` on the lm3s6965evb, whose learned run then read a
+/// weights checksum of 0). A high-water mark this close to the guard is
+/// treated as such an overflow.
+const STACK_RESERVE: usize = 256;
+
+/// Whether a high-water mark of `peak` bytes leaves less than
+/// [`STACK_RESERVE`] of the stack unused.
+fn stack_exhausted(peak: usize) -> bool {
+    peak + STACK_RESERVE >= stack_bytes()
+}
+
 /// Bytes below the stack pointer that [`paint_free_stack`] leaves alone:
 /// room for its own frame.
 const PAINT_MARGIN: usize = 128;
@@ -425,8 +481,13 @@ fn report_memory(earlier: usize) -> bool {
         statics + stack_peak,
         ram_end - ram_start
     );
-    if stack_peak >= top - free_start {
-        hprintln!("error: the stack used all of its region");
+    if stack_exhausted(stack_peak) {
+        hprintln!(
+            "error: the stack's high-water mark ({} bytes) is within {} bytes of its region's end ({} bytes)",
+            stack_peak,
+            STACK_RESERVE,
+            top - free_start
+        );
         return false;
     }
     true
