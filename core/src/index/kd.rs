@@ -266,7 +266,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         bucket: usize,
     ) -> Result<Self, IndexError> {
         let IndexStorage { links, nodes, heap } = storage;
-        let pool = nodes.len().min(heap.len()).min(u32::MAX as usize / 2);
+        let pool = nodes.len().min(heap.len()).min(super::search::MAX_POOL);
         if pool == 0 || bucket == 0 {
             return Err(IndexError::BadStorage);
         }

@@ -17,6 +17,15 @@ use crate::system::Vector;
 /// Item tag of a point entry in the queue (node entries carry no tag).
 const POINT: u32 = 1 << 31;
 
+/// Item tag of a run entry in the queue: the smallest unvisited point of
+/// one opened leaf, kept in the run storage at the offset in the low bits
+/// (see [`Runs`]). Node indices stay below it ([`MAX_POOL`]).
+const RUN: u32 = 1 << 30;
+
+/// The largest node pool an index uses: node indices must not carry the
+/// [`RUN`] or [`POINT`] tag.
+pub(super) const MAX_POOL: usize = RUN as usize - 1;
+
 /// Points of a leaf handed to [`Visitor::point_bounds`] at once.
 const LEAF_CHUNK: usize = 16;
 
@@ -69,6 +78,104 @@ fn sane(b: f32) -> f32 {
     }
 }
 
+/// The points of the leaves that a batching visitor bounded, one *run*
+/// per leaf, in the part of the queue's slice that node entries
+/// never need.
+///
+/// A run is a header entry (its `item`: how many points are left) and
+/// that many `(bound, id)` entries, in no order but one: the smallest
+/// bound is kept last. The queue holds one entry per run, keyed by that
+/// smallest bound; popping it visits that point and queues the run again
+/// at its next smallest bound. So a leaf costs the queue one entry instead
+/// of one per point (most of a leaf's points are never popped: the search
+/// stops first), and the queue stays short. Which of several equal bounds
+/// comes first is the run's choice, as it was the heap's: a visitor's
+/// answer does not depend on that order (ties between candidates go to
+/// the lower id).
+struct Runs<'r> {
+    items: &'r mut [HeapItem],
+    used: usize,
+}
+
+/// A run being filled ([`Runs::begin`]): where its header sits and where
+/// its next point goes.
+struct OpenRun {
+    start: usize,
+    end: usize,
+}
+
+impl Runs<'_> {
+    /// Starts a run (its header slot is reserved by [`Runs::finish`]).
+    #[inline]
+    fn begin(&self) -> OpenRun {
+        OpenRun {
+            start: self.used,
+            end: self.used + 1,
+        }
+    }
+
+    /// Appends `entries` (bound, id) to the open run; `false` (nothing
+    /// stored) if the storage has no room for them.
+    #[inline]
+    fn extend(&mut self, run: &mut OpenRun, entries: &[HeapItem]) -> bool {
+        let Some(end) = run.end.checked_add(entries.len()) else {
+            return false;
+        };
+        match self.items.get_mut(run.end..end) {
+            Some(slots) => {
+                slots.copy_from_slice(entries);
+                run.end = end;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Closes the run: its offset and smallest bound, or `None` if it
+    /// holds no point (nothing is kept).
+    #[inline]
+    fn finish(&mut self, run: OpenRun) -> Option<(u32, f32)> {
+        let points = self.items.get_mut(run.start + 1..run.end)?;
+        let n = points.len() as u32;
+        let key = min_last(points)?;
+        *self.items.get_mut(run.start)? = HeapItem::new(0.0, n);
+        self.used = run.end;
+        Some((run.start as u32, key))
+    }
+
+    /// Removes the smallest point of the run at `offset` (its id and
+    /// bound) and returns it with the run's next smallest bound, if any
+    /// point is left.
+    #[inline]
+    fn take(&mut self, offset: u32) -> Option<(HeapItem, Option<f32>)> {
+        let start = offset as usize;
+        let n = self.items.get(start)?.item() as usize;
+        let points = self.items.get_mut(start + 1..start + 1 + n)?;
+        let (last, rest) = points.split_last_mut()?;
+        let last = *last;
+        let next = min_last(rest);
+        *self.items.get_mut(start)? = HeapItem::new(0.0, (n - 1) as u32);
+        Some((last, next))
+    }
+}
+
+/// Moves the entry with the smallest key to the end of `points` (the first
+/// of equal keys) and returns that key; `None` for no points.
+#[inline]
+fn min_last(points: &mut [HeapItem]) -> Option<f32> {
+    let mut best = 0;
+    let mut key = points.first()?.key();
+    for (i, p) in points.iter().enumerate().skip(1) {
+        if p.key() < key {
+            key = p.key();
+            best = i;
+        }
+    }
+    let last = points.len() - 1;
+    points.swap(best, last);
+    Some(key)
+}
+
 impl<X: Vector> KdIndex<'_, X> {
     /// Visits the indexed points in increasing order of the visitor's lower
     /// bound until the next bound exceeds [`Visitor::bound`] (see the module
@@ -81,9 +188,25 @@ impl<X: Vector> KdIndex<'_, X> {
         }
         let nodes = &self.nodes[..self.used as usize];
         let links = &*self.links;
-        // Node entries never exceed the reachable nodes; points get the rest.
+        // Node entries never exceed the reachable nodes; points get the
+        // rest: as single entries for a visitor that bounds points one by
+        // one, as runs (one queue entry per opened leaf) for one that
+        // bounds a leaf at once. The queue then never holds more
+        // entries than reachable nodes: each is a node or the run of an
+        // opened leaf, and each node is queued or opened once.
         let point_room = self.heap.len().saturating_sub(self.live_nodes as usize);
-        let mut heap = MinHeap::new(self.heap);
+        let batches = visitor.batches_points();
+        let (queue, run_items) = if batches {
+            let split = (self.live_nodes as usize).min(self.heap.len());
+            self.heap.split_at_mut(split)
+        } else {
+            (&mut self.heap[..], &mut [][..])
+        };
+        let mut heap = MinHeap::new(queue);
+        let mut runs = Runs {
+            items: run_items,
+            used: 0,
+        };
 
         let mut queued_points = 0usize;
         let mut visited = 0usize;
@@ -119,10 +242,27 @@ impl<X: Vector> KdIndex<'_, X> {
                 visited += 1;
                 continue;
             }
+            if item & RUN != 0 {
+                let Some((point, rest)) = runs.take(item & !RUN) else {
+                    continue;
+                };
+                if let Some(key) = rest {
+                    let again = HeapItem::new(key, item);
+                    // Next without a trip through the queue when nothing
+                    // queued is smaller (or, which cannot happen, the
+                    // queue is full).
+                    if heap.peek().is_none_or(|t| key <= t.key()) || heap.push(key, item).is_err() {
+                        next = Some(again);
+                    }
+                }
+                visitor.visit(point.item(), point.key());
+                visited += 1;
+                continue;
+            }
             let Some(node) = nodes.get(item as usize) else {
                 continue;
             };
-            if node.is_leaf() && !visitor.batches_points() {
+            if node.is_leaf() && !batches {
                 let mut id = node.child;
                 while let Some(&link) = links.get(id as usize) {
                     let next_id = link.0;
@@ -140,9 +280,11 @@ impl<X: Vector> KdIndex<'_, X> {
                     id = next_id;
                 }
             } else if node.is_leaf() {
-                // The leaf's points, bounded LEAF_CHUNK at a time.
+                // The leaf's points, bounded LEAF_CHUNK at a time, kept as
+                // one run.
                 let mut ids = [0u32; LEAF_CHUNK];
                 let mut bounds = [None; LEAF_CHUNK];
+                let mut run = runs.begin();
                 let mut id = node.child;
                 loop {
                     let mut k = 0;
@@ -155,17 +297,32 @@ impl<X: Vector> KdIndex<'_, X> {
                         break;
                     }
                     visitor.point_bounds(&ids[..k], &mut bounds[..k]);
+                    let mut kept = [HeapItem::EMPTY; LEAF_CHUNK];
+                    let mut m = 0;
                     for (&pid, lb) in ids[..k].iter().zip(&bounds[..k]) {
                         let Some(lb) = *lb else { continue };
                         let lb = sane(lb);
                         if lb <= bound {
-                            if queued_points < point_room && heap.push(lb, pid | POINT).is_ok() {
-                                queued_points += 1;
-                            } else {
-                                visitor.visit(pid, lb);
-                                visited += 1;
-                            }
+                            kept[m] = HeapItem::new(lb, pid);
+                            m += 1;
                         }
+                    }
+                    if !runs.extend(&mut run, &kept[..m]) {
+                        // No room in the run storage: visit these now.
+                        for p in &kept[..m] {
+                            visitor.visit(p.item(), p.key());
+                            visited += 1;
+                        }
+                    }
+                }
+                if let Some((offset, key)) = runs.finish(run) {
+                    // The queue holds at most one entry per reachable
+                    // node (see above): this push fits.
+                    let entry = HeapItem::new(key, offset | RUN);
+                    if heap.peek().is_none_or(|t| key <= t.key()) {
+                        next = Some(entry);
+                    } else {
+                        let _ = heap.push(key, offset | RUN);
                     }
                 }
             } else if node.is_inner() {

@@ -346,3 +346,96 @@ fn frontier_churn_with_a_small_pool() {
     }
     index.check(&Src(&pts));
 }
+
+/// k nearest through a visitor that bounds a leaf's points at once, so
+/// the search keeps them as runs; records the order of its visits.
+struct BatchedKnn<'a> {
+    src: Src<'a>,
+    metric: Metric<[f32; 3]>,
+    target: [f32; 3],
+    k: usize,
+    best: Vec<(u32, f32)>,
+    visits: Vec<f32>,
+}
+
+impl search::Visitor<[f32; 3]> for BatchedKnn<'_> {
+    fn box_bound(&mut self, lo: &[f32; 3], hi: &[f32; 3], _key_lo: f32) -> f32 {
+        self.metric.box_distance(lo, hi, &self.target)
+    }
+
+    fn point_bound(&mut self, id: u32) -> Option<f32> {
+        let p = self.src.point(id)?;
+        Some(self.metric.distance(&p, &self.target))
+    }
+
+    fn batches_points(&self) -> bool {
+        true
+    }
+
+    fn visit(&mut self, id: u32, d: f32) {
+        self.visits.push(d);
+        self.best.push((id, d));
+        self.best
+            .sort_by(|a, b| a.1.partial_cmp(&b.1).unwrap().then(a.0.cmp(&b.0)));
+        self.best.truncate(self.k);
+    }
+
+    fn bound(&mut self) -> f32 {
+        if self.best.len() == self.k {
+            self.best[self.k - 1].1
+        } else {
+            f32::INFINITY
+        }
+    }
+}
+
+/// Runs of leaf points: the k nearest equal brute force, with a queue
+/// that has room for every run (then points come in increasing bound, as
+/// single entries did), with none (every run is visited when its leaf is
+/// opened), and with leaves of duplicates longer than one chunk.
+#[test]
+fn leaf_runs_stay_exact_with_and_without_room() {
+    const IDS: usize = 400;
+    // (seed, clustered, node pool, queue slots beyond the pool): a pool
+    // of 40 runs out, so leaves hold far more than one chunk and every
+    // node is live, which leaves no room for runs.
+    for (seed, clustered, pool, extra) in [
+        (1, false, 160, 512),
+        (2, true, 160, 512),
+        (3, false, 40, 0),
+        (4, true, 40, 0),
+        (5, false, 40, 20),
+        (6, true, 160, 9),
+    ] {
+        let mut rng = Rng::seed(seed);
+        let mut store = Store::new(IDS, pool, pool + extra);
+        let mut index = store.index(16);
+        let metric = *index.metric();
+        let mut points: Vec<Option<[f32; 3]>> = vec![None; IDS];
+        for id in 0..IDS {
+            points[id] = Some(random_point(&mut rng, clustered));
+            index.insert(&Src(&points), id as u32).unwrap();
+        }
+        for q in 0..30 {
+            let target = random_point(&mut rng, clustered);
+            let k = 1 + q % 9;
+            let mut v = BatchedKnn {
+                src: Src(&points),
+                metric,
+                target,
+                k,
+                best: Vec::new(),
+                visits: Vec::new(),
+            };
+            index.best_first(&mut v);
+            let all = brute(&points, &metric, &target);
+            assert_eq!(v.best, all[..k], "seed {seed}, query {q}");
+            if extra >= 512 {
+                assert!(
+                    v.visits.windows(2).all(|w| w[0] <= w[1]),
+                    "seed {seed}, query {q}: visits out of order"
+                );
+            }
+        }
+    }
+}
