@@ -384,27 +384,14 @@ unsafe fn group<I: Isa, const T: usize, const NB: usize>(
     half: bool,
 ) {
     let l = I::LANES;
-    let mut acc = [[I::zero(); NB]; T];
+    let mut start = [[I::zero(); NB]; T];
     for bb in 0..NB {
         let k = I::load(c.add((bb * CONSTS + K) * l));
-        for a in acc.iter_mut() {
+        for a in start.iter_mut() {
             a[bb] = k;
         }
     }
-    let mut wp = w;
-    for kw in 0..in_words {
-        let mut x = [I::zero(); T];
-        for (xt, s) in x.iter_mut().zip(&src) {
-            *xt = I::splat(s.add(kw));
-        }
-        for bb in 0..NB {
-            let wv = I::load(wp.add(bb * l));
-            for (a, &xt) in acc.iter_mut().zip(&x) {
-                a[bb] = I::dot(a[bb], xt, wv);
-            }
-        }
-        wp = wp.add(NB * l);
-    }
+    let acc = multiply_add::<I, T, NB>(start, w, in_words, &src);
     let bits = if I::QUAD { 8 } else { 16 };
     let field = (1u64 << bits) - 1;
     // Blocks per word of a 64-bit lane: 1 for pairs, 2 for quads.
@@ -445,6 +432,43 @@ unsafe fn group<I: Isa, const T: usize, const NB: usize>(
             I::store(d, v);
         }
     }
+}
+
+/// The multiply-adds of [`group`]: `acc` plus, per sample and block, the
+/// products of the sample's `in_words` input words with the block's
+/// weight vectors (laid out block after block for each input word).
+///
+/// The accumulators go in and out by value: written as an array updated
+/// in place, LLVM kept them in registers but also stored all `T × NB` of
+/// them to the stack on every input word (the loads through the raw input
+/// and weight pointers kept it from proving the stores dead), which on a
+/// Zen 1 core cost as much as the multiply-adds.
+#[inline(always)]
+unsafe fn multiply_add<I: Isa, const T: usize, const NB: usize>(
+    acc: [[I::V; NB]; T],
+    w: *const u32,
+    in_words: usize,
+    src: &[*const u32; T],
+) -> [[I::V; NB]; T] {
+    let l = I::LANES;
+    let mut acc = acc;
+    let mut wp = w;
+    for kw in 0..in_words {
+        let mut x = [I::zero(); T];
+        for t in 0..T {
+            x[t] = I::splat(src[t].add(kw));
+        }
+        let mut next = acc;
+        for bb in 0..NB {
+            let wv = I::load(wp.add(bb * l));
+            for t in 0..T {
+                next[t][bb] = I::dot(acc[t][bb], x[t], wv);
+            }
+        }
+        acc = next;
+        wp = wp.add(NB * l);
+    }
+    acc
 }
 
 /// All layers for `T` samples whose inputs are quantised in `cur`; the
@@ -529,7 +553,8 @@ unsafe fn tiles<I: Isa, const T: usize>(
 
 /// The accumulators of every sample of `xs`, through `emit(index, acc)`:
 /// tiles of 4 samples (each weight vector loaded once for all four), then
-/// single samples. Tiles of 8 were slower on both vector widths: on an
+/// single samples. (A tile of 2 before the singles saved 1–2 % of the
+/// instructions of batches of 6 and 7, and nothing in a planner's run.) Tiles of 8 were slower on both vector widths: on an
 /// AMD EPYC with AVX-512 VNNI the embedded Dubins network took 108–143 ns
 /// per candidate in batches of 32 with tiles of 8 and 63–69 ns with tiles
 /// of 4 (`cargo bench -p l4kde --bench nn`, four alternating runs each;
