@@ -242,7 +242,7 @@ impl<X: Vector> KdIndex<'_, X> {
                 visited += 1;
                 continue;
             }
-            if item & RUN != 0 {
+            if batches && item & RUN != 0 {
                 let Some((point, rest)) = runs.take(item & !RUN) else {
                     continue;
                 };

@@ -275,6 +275,7 @@ pub fn weighted_sq_distance(a: &[f32], b: &[f32], w: &[f32], angular: &[bool]) -
 /// in the order written, nothing fused), so the result is the same bits on
 /// every target; `core/src/system/mod.rs`'s tests pin it against a plain
 /// array loop.
+#[inline]
 pub fn rk4<const N: usize>(x: &[f32; N], dt: f32, f: impl Fn(&[f32; N]) -> [f32; N]) -> [f32; N] {
     type V<const M: usize> = nalgebra::SVector<f32, M>;
     let eval = |v: &V<N>| V::<N>::from(f(&(*v).into()));
