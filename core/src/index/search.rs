@@ -22,6 +22,11 @@ const POINT: u32 = 1 << 31;
 /// (see [`Runs`]). Node indices stay below it ([`MAX_POOL`]).
 const RUN: u32 = 1 << 30;
 
+/// The least room beyond the node pool (queue slots) with which the search
+/// keeps a batching visitor's points as runs: four full leaf chunks and
+/// their headers.
+const RUN_ROOM_MIN: usize = 4 * (LEAF_CHUNK + 1);
+
 /// The largest node pool an index uses: node indices must not carry the
 /// [`RUN`] or [`POINT`] tag.
 pub(super) const MAX_POOL: usize = RUN as usize - 1;
@@ -114,20 +119,19 @@ impl Runs<'_> {
         }
     }
 
-    /// Appends `entries` (bound, id) to the open run; `false` (nothing
-    /// stored) if the storage has no room for them.
+    /// Appends as many of `entries` (bound, id) to the open run as the
+    /// storage has room for, in order, and returns how many.
     #[inline]
-    fn extend(&mut self, run: &mut OpenRun, entries: &[HeapItem]) -> bool {
-        let Some(end) = run.end.checked_add(entries.len()) else {
-            return false;
-        };
-        match self.items.get_mut(run.end..end) {
-            Some(slots) => {
-                slots.copy_from_slice(entries);
-                run.end = end;
-                true
+    fn extend(&mut self, run: &mut OpenRun, entries: &[HeapItem]) -> usize {
+        let room = self.items.len().saturating_sub(run.end);
+        let n = entries.len().min(room);
+        match (self.items.get_mut(run.end..run.end + n), entries.get(..n)) {
+            (Some(slots), Some(stored)) => {
+                slots.copy_from_slice(stored);
+                run.end += n;
+                n
             }
-            None => false,
+            _ => 0,
         }
     }
 
@@ -193,10 +197,15 @@ impl<X: Vector> KdIndex<'_, X> {
         // one, as runs (one queue entry per opened leaf) for one that
         // bounds a leaf at once. The queue then never holds more
         // entries than reachable nodes: each is a node or the run of an
-        // opened leaf, and each node is queued or opened once.
+        // opened leaf, and each node is queued or opened once. Runs are
+        // used only where the room holds a few leaves: the slots of a run
+        // are not reused within a query, those of single entries are, so
+        // with a queue little longer than the node pool (the firmware's)
+        // single entries visit fewer points out of order.
         let point_room = self.heap.len().saturating_sub(self.live_nodes as usize);
         let batches = visitor.batches_points();
-        let (queue, run_items) = if batches {
+        let use_runs = batches && point_room >= RUN_ROOM_MIN;
+        let (queue, run_items) = if use_runs {
             let split = (self.live_nodes as usize).min(self.heap.len());
             self.heap.split_at_mut(split)
         } else {
@@ -242,7 +251,7 @@ impl<X: Vector> KdIndex<'_, X> {
                 visited += 1;
                 continue;
             }
-            if batches && item & RUN != 0 {
+            if use_runs && item & RUN != 0 {
                 let Some((point, rest)) = runs.take(item & !RUN) else {
                     continue;
                 };
@@ -307,11 +316,23 @@ impl<X: Vector> KdIndex<'_, X> {
                             m += 1;
                         }
                     }
-                    if !runs.extend(&mut run, &kept[..m]) {
-                        // No room in the run storage: visit these now.
-                        for p in &kept[..m] {
+                    if use_runs {
+                        // What the run storage has no room for is visited now.
+                        let stored = runs.extend(&mut run, &kept[..m]);
+                        for p in kept[..m].iter().skip(stored) {
                             visitor.visit(p.item(), p.key());
                             visited += 1;
+                        }
+                    } else {
+                        for p in &kept[..m] {
+                            if queued_points < point_room
+                                && heap.push(p.key(), p.item() | POINT).is_ok()
+                            {
+                                queued_points += 1;
+                            } else {
+                                visitor.visit(p.item(), p.key());
+                                visited += 1;
+                            }
                         }
                     }
                 }

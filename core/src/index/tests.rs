@@ -398,7 +398,9 @@ fn leaf_runs_stay_exact_with_and_without_room() {
     const IDS: usize = 400;
     // (seed, clustered, node pool, queue slots beyond the pool): a pool
     // of 40 runs out, so leaves hold far more than one chunk and every
-    // node is live, which leaves no room for runs.
+    // node is live; then 0–20 extra slots are too few for runs (single
+    // entries, as for the firmware's queue), 70 hold runs but not all
+    // of them (the rest is visited at once).
     for (seed, clustered, pool, extra) in [
         (1, false, 160, 512),
         (2, true, 160, 512),
@@ -406,6 +408,8 @@ fn leaf_runs_stay_exact_with_and_without_room() {
         (4, true, 40, 0),
         (5, false, 40, 20),
         (6, true, 160, 9),
+        (7, true, 40, 70),
+        (8, false, 12, 70),
     ] {
         let mut rng = Rng::seed(seed);
         let mut store = Store::new(IDS, pool, pool + extra);
