@@ -42,7 +42,7 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln, nr};
 use l4kde_core::demo::{
-    golden_check, network_probe, run_demo, selection_probes, DemoStorage, ProbeSelector,
+    golden_check, network_probe, run_demo, selection_probes, DemoRun, DemoStorage, ProbeSelector,
     DEMO_CAPACITY, DEMO_RUNS, NETWORK_PROBE_BATCH,
 };
 
@@ -234,11 +234,8 @@ fn main() -> ! {
         // failed, or printed a wrong line, because of it.
         if stack_exhausted(stack) {
             hprintln!(
-                "error: {} {} {} seed={} used {} of the stack's {} bytes (within {} of its end): its frames may have stepped over the MPU guard",
-                run.scene.name(),
-                run.planner.name(),
-                run.selector.name(),
-                run.seed,
+                "error: {} used {} of the stack's {} bytes (within {} of its end)",
+                RunName(run),
                 stack,
                 stack_bytes(),
                 STACK_RESERVE
@@ -249,11 +246,8 @@ fn main() -> ! {
             Ok(result) => {
                 hprintln!("{}", result);
                 hprintln!(
-                    "# {} {} {} seed={} instructions={} stack={}",
-                    run.scene.name(),
-                    run.planner.name(),
-                    run.selector.name(),
-                    run.seed,
+                    "# {} instructions={} stack={}",
+                    RunName(run),
                     to_insns(elapsed),
                     stack,
                 );
@@ -394,14 +388,30 @@ fn stack_bytes() -> usize {
     top - free_start
 }
 
-/// Bytes of stack a run must leave unused. The MPU guard is only
-/// [`GUARD_BYTES`] long, so a frame larger than that can step over it:
-/// its writes below RAM are ignored by QEMU and its reads return zeros,
-/// and the run goes on with wrong data instead of faulting (seen with
-/// `opt-level = "s"` on the lm3s6965evb, whose learned run then read a
-/// weights checksum of 0). A high-water mark this close to the guard is
-/// treated as such an overflow.
+/// Bytes of stack a run must leave unused: a run that comes this close to
+/// the guard fails, so that the margin is seen shrinking before the stack
+/// overflows. (The overflow itself faults on the MPU regions of
+/// [`protect_stack`]; a frame that steps past the bottom of RAM leaves the
+/// paint above it untouched, so the high-water mark cannot show one.)
 const STACK_RESERVE: usize = 256;
+
+/// A demo run's name as the result lines print it: scene, planner,
+/// selector and seed.
+struct RunName<'a>(&'a DemoRun);
+
+impl core::fmt::Display for RunName<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let r = self.0;
+        write!(
+            f,
+            "{} {} {} seed={}",
+            r.scene.name(),
+            r.planner.name(),
+            r.selector.name(),
+            r.seed
+        )
+    }
+}
 
 /// Whether a high-water mark of `peak` bytes leaves less than
 /// [`STACK_RESERVE`] of the stack unused.
