@@ -241,8 +241,7 @@ struct PlanArgs {
     /// smallest lower bound (`bounds:K`) or the K nearest under the Euclidean metric
     /// (`nearest:K`, K ≤ 32) and take the best of them, or stop once no unscored node can
     /// beat the best found by more than P per cent (`within:P%`, a guaranteed bound; SST's
-    /// ball stays exact), or score every node at least F times its lower bound (`floor:F`,
-    /// exact for that floored score).
+    /// ball stays exact).
     #[arg(long, value_name = "MODE", default_value = "exact", value_parser = run::parse_approximation)]
     approximate: Approximation,
     /// Also ask a copy of the selector in this mode every query and report how often it

@@ -110,30 +110,11 @@ pub struct PlanOptions {
     pub shadow: Option<Approximation>,
 }
 
-/// `"1.25"` as 125: a decimal number with at most two decimals, in hundredths.
-fn parse_hundredths(text: &str) -> Option<u16> {
-    let (whole, frac) = text.split_once('.').unwrap_or((text, ""));
-    if whole.is_empty()
-        || frac.len() > 2
-        || !(whole.bytes().chain(frac.bytes())).all(|b| b.is_ascii_digit())
-    {
-        return None;
-    }
-    let whole: u16 = whole.parse().ok()?;
-    let frac: u16 = if frac.is_empty() {
-        0
-    } else {
-        format!("{frac:0<2}").parse().ok()?
-    };
-    whole.checked_mul(100)?.checked_add(frac)
-}
-
 /// An approximation mode from its command-line spelling: `exact`,
 /// `bounds:K` ([`Approximation::LowestBounds`]), `nearest:K`
 /// ([`Approximation::NearestMetric`], `K` ≤ 32) or `within:P%`
 /// ([`Approximation::Within`], `P` a whole number of per cent, the `%`
-/// optional, at most 1000) or `floor:F` ([`Approximation::Floor`], `F`
-/// from 1 to 10 with at most two decimals).
+/// optional, at most 1000).
 ///
 /// ```
 /// use l4kde::run::parse_approximation;
@@ -142,9 +123,6 @@ fn parse_hundredths(text: &str) -> Option<u16> {
 /// assert_eq!(parse_approximation("within:10%"), Ok(Approximation::Within(10)));
 /// assert!(parse_approximation("nearest:0").is_err());
 /// assert!(parse_approximation("within:-5").is_err());
-/// assert_eq!(parse_approximation("floor:1.2"), Ok(Approximation::Floor(120)));
-/// assert!(parse_approximation("floor:0.9").is_err());
-/// assert!(parse_approximation("floor:1.234").is_err());
 /// ```
 pub fn parse_approximation(text: &str) -> Result<Approximation, String> {
     if text == "exact" {
@@ -153,14 +131,6 @@ pub fn parse_approximation(text: &str) -> Result<Approximation, String> {
     let (mode, k) = text.split_once(':').ok_or_else(|| {
         format!("`{text}` is not `exact`, `bounds:K`, `nearest:K` or `within:P%`")
     })?;
-    if mode == "floor" {
-        return match parse_hundredths(k) {
-            Some(h) if (100..=1000).contains(&h) => Ok(Approximation::Floor(h)),
-            _ => Err(format!(
-                "`{k}` in `{text}` is not a factor from 1 to 10 with at most two decimals"
-            )),
-        };
-    }
     if mode == "within" {
         let digits = k.strip_suffix('%').unwrap_or(k);
         return match digits.parse::<u16>() {
@@ -179,7 +149,7 @@ pub fn parse_approximation(text: &str) -> Result<Approximation, String> {
         ("nearest", k) if k <= BATCH => Ok(Approximation::NearestMetric(k)),
         ("nearest", k) => Err(format!("`{text}`: nearest takes at most {BATCH} (got {k})")),
         _ => Err(format!(
-            "`{mode}` in `{text}` is not `bounds`, `nearest`, `within` or `floor`"
+            "`{mode}` in `{text}` is not `bounds`, `nearest` or `within`"
         )),
     }
 }
@@ -976,7 +946,6 @@ pub fn approximation_name(mode: Approximation) -> String {
         Approximation::LowestBounds(k) => format!("bounds:{k}"),
         Approximation::NearestMetric(k) => format!("nearest:{k}"),
         Approximation::Within(p) => format!("within:{p}%"),
-        Approximation::Floor(h) => format!("floor:{}.{:02}", h / 100, h % 100),
     }
 }
 

@@ -63,15 +63,6 @@
 //!   [`Rule::BestInBall`] keeps its exact search (a node skipped inside the
 //!   ball could be the ball's cheapest), and so does a value that is not
 //!   positive.
-//! * [`Approximation::Floor`]`(h)` scores every node at least `h/100`
-//!   times its lower bound: the search is exact for the score
-//!   `max(score, h/100 · bound)` (a bound `h/100` times as tight), which
-//!   differs from the exact answer only where the exact answer's own
-//!   score lies below `h/100` times its bound. Where the scorer's values
-//!   sit far above the provable bound (the trailer's network, about 1.8×
-//!   its bound at its pick) that prunes most of what the exact search
-//!   scores; [`Shadow`](super::shadow::Shadow) measures how often the
-//!   two agree on a planner's own queries.
 //!
 //! How often any of them returns the exact answer depends on the scorer, the
 //! system and the planner's queries: measure it on real runs with
@@ -139,9 +130,6 @@ pub enum Approximation {
     /// A node whose value under the rule is within `p` per cent of the
     /// exact answer's (the search stops at `best / (1 + p/100)`).
     Within(u16),
-    /// The exact answer for the score `max(score, h/100 · lower bound)`,
-    /// `h` in hundredths (at least 100: a factor of 1 is the exact search).
-    Floor(u16),
 }
 
 impl Approximation {
@@ -150,15 +138,6 @@ impl Approximation {
     pub fn stop_factor(self) -> f32 {
         match self {
             Approximation::Within(p) => 1.0 / (1.0 + f32::from(p) / 100.0),
-            _ => 1.0,
-        }
-    }
-
-    /// The factor [`Approximation::Floor`] raises every lower bound by,
-    /// `h/100`; 1 for the other modes.
-    pub fn floor_factor(self) -> f32 {
-        match self {
-            Approximation::Floor(h) => f32::from(h.max(100)) / 100.0,
             _ => 1.0,
         }
     }
@@ -240,8 +219,6 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             Approximation::LowestBounds(k) => Approximation::LowestBounds(k.max(1)),
             Approximation::NearestMetric(k) => Approximation::NearestMetric(k.clamp(1, BATCH)),
             Approximation::Within(p) => Approximation::Within(p),
-            Approximation::Floor(h) if h <= 100 => Approximation::Exact,
-            Approximation::Floor(h) => Approximation::Floor(h),
         };
     }
 
@@ -339,13 +316,9 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
         let costly = matches!(query.rule, Rule::Weighted { .. } | Rule::StateCost { .. })
             || query.cost_below < f32::INFINITY;
         let (choice, scored) = match (self.scorer.prepares(), costly) {
-            // The floor keeps the bounded scoring of a rule without cost.
-            (true, false) if matches!(self.approximation, Approximation::Floor(_)) => {
-                self.search::<S, true, false, true>(system, tree, query)
-            }
             _ if matches!(
                 self.approximation,
-                Approximation::LowestBounds(_) | Approximation::Within(_) | Approximation::Floor(_)
+                Approximation::LowestBounds(_) | Approximation::Within(_)
             ) =>
             {
                 self.search::<S, true, true, true>(system, tree, query)
@@ -436,11 +409,6 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         } else {
             1.0
         };
-        let floor = if LIMIT {
-            self.approximation.floor_factor()
-        } else {
-            1.0
-        };
         let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
         let grow = limit > 1 && self.scorer.batch_grows();
         let target = query_target(system, query.target, PREP);
@@ -458,7 +426,6 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scored: 0,
             max_scored,
             stop_factor,
-            floor,
             scratch: &mut self.scratch,
         };
         self.index.best_first(&mut v);
@@ -501,8 +468,6 @@ struct Scratch<X> {
     leaf_prepared: [Prepared; LEAF_BATCH],
     leaf_costs: [f32; LEAF_BATCH],
     leaf_bounds: [f32; LEAF_BATCH],
-    /// The floored bounds of the candidates ([`Approximation::Floor`]).
-    floors: [f32; BATCH],
     /// Where each gathered node sits in the leaf's chunk.
     leaf_slot: [u8; LEAF_BATCH],
 }
@@ -519,7 +484,6 @@ impl<X: Vector> Scratch<X> {
             leaf_prepared: [[0.0; 4]; LEAF_BATCH],
             leaf_costs: [0.0; LEAF_BATCH],
             leaf_bounds: [0.0; LEAF_BATCH],
-            floors: [0.0; BATCH],
             leaf_slot: [0; LEAF_BATCH],
         }
     }
@@ -546,8 +510,6 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const L
     max_scored: usize,
     /// [`Approximation::stop_factor`] for the query's rule (1: exact).
     stop_factor: f32,
-    /// [`Approximation::floor_factor`] (1: exact).
-    floor: f32,
     scratch: &'a mut Scratch<S::State>,
 }
 
@@ -586,7 +548,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             self.scorer
                 .lower_bound_box(self.system, lo, hi, self.query.target)
         };
-        let score = if LIMIT { score * self.floor } else { score };
         if COST {
             self.choice.value_bound(score, cost_lo)
         } else {
@@ -634,7 +595,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             for j in 0..k {
                 if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
                     let b = scratch.leaf_bounds[j];
-                    let b = if LIMIT { b * self.floor } else { b };
                     *o = Some(if COST {
                         self.choice.value_bound(b, scratch.leaf_costs[j])
                     } else {
@@ -656,7 +616,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         let score =
             self.scorer
                 .lower_bound_prepared(self.system, &node.state, &prepared, &self.target);
-        let score = if LIMIT { score * self.floor } else { score };
         Some(if COST {
             self.choice.value_bound(score, node.cost)
         } else {
@@ -710,12 +669,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             return false;
         }
         let b = &mut *self.scratch;
-        let floored = LIMIT && self.floor != 1.0;
         if PREP && !COST {
-            if floored {
-                // The slots hold the floored bounds (`visit`).
-                b.floors[..n].copy_from_slice(&b.scores[..n]);
-            }
             self.scorer.score_prepared_bounded(
                 self.system,
                 &b.states[..n],
@@ -724,22 +678,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                 &mut b.scores[..n],
             );
         } else {
-            if floored {
-                self.scorer.lower_bounds_prepared(
-                    self.system,
-                    &b.states[..n],
-                    &b.prepared[..n],
-                    &self.target,
-                    &mut b.floors[..n],
-                );
-                for f in &mut b.floors[..n] {
-                    *f = if f.is_nan() {
-                        f32::NEG_INFINITY
-                    } else {
-                        *f * self.floor
-                    };
-                }
-            }
             self.scorer.score_prepared(
                 self.system,
                 &b.states[..n],
@@ -747,11 +685,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                 &self.target,
                 &mut b.scores[..n],
             );
-        }
-        if floored {
-            for (s, f) in b.scores[..n].iter_mut().zip(&b.floors[..n]) {
-                *s = s.max(*f);
-            }
         }
         for i in 0..n {
             self.choice.offer(b.ids[i], b.scores[i], b.costs[i]);
@@ -1268,105 +1201,6 @@ mod tests {
         assert!(scored[1] < scored[0] && scored[2] < scored[1], "{scored:?}");
         assert!((Approximation::Within(25).stop_factor() - 0.8).abs() < 1e-6);
         assert_eq!(Approximation::LowestBounds(3).stop_factor(), 1.0);
-    }
-
-    /// A scorer's scores floored at `f` times its lower bound, for a full
-    /// scan (the reference of [`Approximation::Floor`]).
-    #[derive(Clone)]
-    struct FlooredRef<Sc>(Sc, f32);
-
-    impl<Sc: TransitionScorer<DubinsCar>> TransitionScorer<DubinsCar> for FlooredRef<Sc> {
-        fn name(&self) -> &'static str {
-            "floored"
-        }
-        fn score_batch(&mut self, car: &DubinsCar, from: &[X], to: &X, out: &mut [f32]) {
-            self.0.score_batch(car, from, to, out);
-            for (o, x) in out.iter_mut().zip(from) {
-                *o = o.max(self.0.lower_bound(car, x, to) * self.1);
-            }
-        }
-        fn lower_bound(&self, car: &DubinsCar, from: &X, to: &X) -> f32 {
-            self.0.lower_bound(car, from, to) * self.1
-        }
-        fn lower_bound_box(&self, car: &DubinsCar, lo: &X, hi: &X, to: &X) -> f32 {
-            self.0.lower_bound_box(car, lo, hi, to) * self.1
-        }
-    }
-
-    /// The floor mode's answer for the learned-like scorer (general path)
-    /// and the exact one with kept prepared states (the bounded scoring of
-    /// rules without cost): exactly a full scan's for the floored score,
-    /// so the unfloored value of its pick is within the factor of the
-    /// exact answer's; a floor of 1 is the exact search.
-    fn check_floor<Sc: TransitionScorer<DubinsCar> + Clone>(scorer: Sc, seed: u64) -> Vec<u64> {
-        let p = problem();
-        let mut slots = vec![DubinsNode::EMPTY; 1500];
-        let tree = full_tree(seed, &mut slots);
-        let cases = queries_over(&p, &tree, seed + 1);
-        let mut scored = Vec::new();
-        let mut differs = 0;
-        for h in [100u16, 120, 150] {
-            let f = f32::from(h) / 100.0;
-            let mut st = Storage::new(1500, PREPARED_BUCKET);
-            let mut prepared = vec![[0.0f32; 4]; 1500];
-            let mut sel = if scorer.prepares() {
-                IndexedSelector::with_prepared(p.system(), scorer.clone(), st.get(), &mut prepared)
-                    .unwrap()
-            } else {
-                IndexedSelector::new(p.system(), scorer.clone(), st.get()).unwrap()
-            };
-            sel.approximate(Approximation::Floor(h));
-            let mode = if h == 100 {
-                Approximation::Exact
-            } else {
-                Approximation::Floor(h)
-            };
-            assert_eq!(sel.approximation(), mode);
-            for (id, _) in tree.iter() {
-                sel.inserted(p.system(), &tree, id).unwrap();
-            }
-            for case in &cases {
-                let q = query_of(case);
-                let got = sel.select(p.system(), &tree, &q);
-                let want = scan(&mut FlooredRef(scorer.clone(), f), p.system(), &tree, &q).0;
-                assert_eq!(got, want, "floor {f} {q:?}");
-                let exact = scan(&mut scorer.clone(), p.system(), &tree, &q).0;
-                differs += usize::from(got != exact);
-                if h == 100 {
-                    assert_eq!(got, exact);
-                }
-                if matches!(q.rule, Rule::BestInBall { .. }) {
-                    continue;
-                }
-                if let (Some(g), Some(e)) = (got, exact) {
-                    let price = |id: NodeId| {
-                        let node = tree.get(id).unwrap();
-                        let mut out = [0.0];
-                        scorer
-                            .clone()
-                            .score_batch(p.system(), &[node.state], q.target, &mut out);
-                        let mut c = Choice::new(&q);
-                        c.offer(id, out[0], node.cost);
-                        c.prune_bound()
-                    };
-                    let (vg, ve) = (price(g), price(e));
-                    assert!(vg <= ve * f * (1.0 + 1e-5), "floor {f}: {vg} vs {ve}");
-                }
-            }
-            scored.push(sel.scored);
-        }
-        // The floor is used: answers change and fewer nodes are scored.
-        assert!(differs > 0);
-        assert!(scored[1] < scored[0] && scored[2] < scored[1], "{scored:?}");
-        scored
-    }
-
-    #[test]
-    fn floor_mode_is_exact_for_the_floored_score_and_within_its_factor() {
-        check_floor(LearnedLike, 13);
-        check_floor(ExactDubinsScorer::default(), 17);
-        assert_eq!(Approximation::Floor(125).floor_factor(), 1.25);
-        assert_eq!(Approximation::Within(10).floor_factor(), 1.0);
     }
 
     #[test]
