@@ -87,6 +87,24 @@ fn check_lower_bound<S: System>(sys: &S, tree: &Tree<'_, S::State, S::Control>) 
                 a.state,
                 node.state
             );
+            // A refined bound (System::refine_time_lower_bounds) holds too,
+            // and never lowers the bound.
+            let mut refined = [lb];
+            sys.refine_time_lower_bounds(
+                core::slice::from_ref(&a.state),
+                &[sys.prepare(&a.state)],
+                &node.state,
+                &sys.prepare(&node.state),
+                &mut refined,
+            );
+            assert!(refined[0] >= lb);
+            assert!(
+                refined[0] <= time * (1.0 + 1e-4) + 1e-5,
+                "refined bound {} > time {time} from {:?} to {:?}",
+                refined[0],
+                a.state,
+                node.state
+            );
             if lb > 0.0 {
                 tightest = tightest.min(time / lb);
             }
@@ -1036,4 +1054,38 @@ fn measure_step_costs() {
     let tw = World::new([0.0; 2], [16.0; 2], &tobs).unwrap();
     time_steps("trailer", Trailer::default(), &tw, 0.1, 200_000);
     time_steps("dubins", DubinsCar::default(), &tw, 0.1, 200_000);
+}
+
+#[test]
+fn car_bounds_are_below_every_planned_duration() {
+    // The car's bound and its refinement (the six-word Dubins bound)
+    // against the durations of RRT trees at two turn rates (their tightness
+    // against exact Dubins lengths is `dubins_words`' test).
+    for turn_rate in [0.5, 2.0] {
+        let world = World::new([0.0; 2], [20.0; 2], &[]).unwrap();
+        let car = DubinsCar::new(DubinsParams {
+            turn_rate,
+            ..Default::default()
+        })
+        .unwrap();
+        let problem = Problem::new(
+            car,
+            world,
+            [10.0, 10.0, 0.3],
+            PositionGoal::disc([1.0, 19.0], 0.2),
+            Propagation::default(),
+        )
+        .unwrap();
+        let mut slots = vec![Node::EMPTY; 600];
+        let mut tree = Tree::new(&mut slots);
+        Rrt::default().solve(
+            &problem,
+            &mut tree,
+            &mut EuclideanScan::default(),
+            &mut Rng::seed(4),
+            &mut IterationLimit(600),
+        );
+        assert!(tree.len() > 300);
+        check_lower_bound(&car, &tree);
+    }
 }

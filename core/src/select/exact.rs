@@ -107,9 +107,16 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         true
     }
 
+    /// Prepares each state and the target, then
+    /// [`TransitionScorer::score_prepared`].
     fn score_batch(&mut self, car: &DubinsCar, from: &[[f32; 3]], to: &[f32; 3], out: &mut [f32]) {
-        for (o, x) in out.iter_mut().zip(from) {
-            *o = dubins_time(car, x, to);
+        let target = PreparedState::new(car, to);
+        let mut prepared = [[0.0; 4]; 16];
+        for (xs, os) in from.chunks(16).zip(out.chunks_mut(16)) {
+            for (p, x) in prepared.iter_mut().zip(xs) {
+                *p = car.prepare(x);
+            }
+            self.score_prepared(car, xs, &prepared[..xs.len()], &target, os);
         }
     }
 
@@ -129,11 +136,45 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         to: &PreparedState<[f32; 3]>,
         out: &mut [f32],
     ) {
-        // The clamps first, four lanes at a time, then the Dubins lengths.
+        // The clamps first (the bound, raised to the six-word bound), four
+        // or eight lanes at a time, then the Dubins lengths.
         car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, out);
         for (o, x) in out.iter_mut().zip(from) {
             *o = dubins_time_above(car, x, &to.state, *o);
         }
+    }
+
+    /// The Dubins lengths clamped to the bounds given in `scores` (the
+    /// same bits as [`TransitionScorer::score_prepared`]: a NaN bound
+    /// passed as `−∞` clamps nothing either way).
+    fn score_prepared_bounded(
+        &mut self,
+        car: &DubinsCar,
+        from: &[[f32; 3]],
+        _prepared: &[Prepared],
+        to: &PreparedState<[f32; 3]>,
+        scores: &mut [f32],
+    ) {
+        for (o, x) in scores.iter_mut().zip(from) {
+            *o = dubins_time_above(car, x, &to.state, *o);
+        }
+    }
+
+    /// The car's six-word bound ([`System::refine_time_lower_bounds`]).
+    fn refines(&self, _car: &DubinsCar) -> bool {
+        true
+    }
+
+    fn refine_bounds(
+        &self,
+        car: &DubinsCar,
+        from: &[[f32; 3]],
+        prepared: &[Prepared],
+        to: &PreparedState<[f32; 3]>,
+        bounds: &mut [f32],
+    ) {
+        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds);
     }
 
     fn lower_bound_prepared(

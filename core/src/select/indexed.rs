@@ -18,7 +18,14 @@
 //!    [`TransitionScorer::batch_hint`] candidates and each next one twice
 //!    as many, up to [`BATCH`] (a scorer with a hint of 1 keeps 1): a query
 //!    that needs few candidates stops after a small batch, one that needs
-//!    many scores them in the large batches a network evaluates fastest;
+//!    many scores them in the large batches a network evaluates fastest.
+//!    A scorer whose score is clamped to a tighter, costlier bound
+//!    ([`TransitionScorer::refines`]; the car's six-word Dubins bound)
+//!    first raises each batch's bounds to it
+//!    ([`TransitionScorer::refine_bounds`]) and drops the candidates whose
+//!    raised bound already exceeds [`Choice::prune_bound`], so that only
+//!    the rest reach the network: the cheap bound orders and prunes the
+//!    cells and most nodes, the tight one only the few about to be scored;
 //! 3. stop as soon as the next lower bound exceeds [`Choice::prune_bound`].
 //!
 //! The nodes' [`Prepared`] quantities are computed when they are inserted
@@ -664,12 +671,60 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
     }
 
     fn flush(&mut self) -> bool {
-        let n = self.n;
+        let mut n = self.n;
         if n == 0 {
             return false;
         }
+        // A scorer with a tighter, costlier bound: raise the candidates'
+        // bounds and drop those that cannot beat the best value found,
+        // then score the rest with the raised bounds given.
+        let refine = PREP && !LIMIT && self.scorer.refines(self.system);
+        let limit = if refine { self.bound() } else { f32::INFINITY };
         let b = &mut *self.scratch;
-        if PREP && !COST {
+        if refine {
+            if COST {
+                self.scorer.lower_bounds_prepared(
+                    self.system,
+                    &b.states[..n],
+                    &b.prepared[..n],
+                    &self.target,
+                    &mut b.scores[..n],
+                );
+                for s in &mut b.scores[..n] {
+                    if s.is_nan() {
+                        *s = f32::NEG_INFINITY;
+                    }
+                }
+            }
+            self.scorer.refine_bounds(
+                self.system,
+                &b.states[..n],
+                &b.prepared[..n],
+                &self.target,
+                &mut b.scores[..n],
+            );
+            let mut m = 0;
+            for i in 0..n {
+                let v = if COST {
+                    self.choice.value_bound(b.scores[i], b.costs[i])
+                } else {
+                    b.scores[i]
+                };
+                // `v > limit` (not NaN): no score from here can win.
+                if v <= limit || v.is_nan() {
+                    b.states[m] = b.states[i];
+                    b.prepared[m] = b.prepared[i];
+                    b.ids[m] = b.ids[i];
+                    b.costs[m] = b.costs[i];
+                    b.scores[m] = b.scores[i];
+                    m += 1;
+                }
+            }
+            n = m;
+        }
+        // The slots hold each candidate's bound: the node bound from the
+        // search (no cost in the rule) or the raised one.
+        if refine || (PREP && !COST) {
             self.scorer.score_prepared_bounded(
                 self.system,
                 &b.states[..n],

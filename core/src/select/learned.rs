@@ -7,7 +7,10 @@
 //! Each prediction is **clamped from below by
 //! [`System::time_lower_bound`](crate::system::System::time_lower_bound)**, the cost no motion can beat (for the car,
 //! the straight-line distance raised by the cost of the turns at either
-//! end, over top speed). The clamp can only move a prediction
+//! end, over top speed), raised by
+//! [`System::refine_time_lower_bounds`](crate::system::System::refine_time_lower_bounds)
+//! where the system has a tighter one (the car's six-word Dubins bound,
+//! within a relative 10⁻⁵ of the Dubins time). The clamp can only move a prediction
 //! toward the truth, and it makes [`TransitionScorer::lower_bound`] a true
 //! lower bound of the score: a bounded best-first search that visits
 //! candidates by increasing lower bound and stops once the bound exceeds
@@ -122,6 +125,13 @@ impl<'w> LearnedScorer<'w> {
                     &to.prepared,
                     &mut lb[..n],
                 );
+                system.refine_time_lower_bounds(
+                    &xs[..n],
+                    &ps[..n],
+                    &to.state,
+                    &to.prepared,
+                    &mut lb[..n],
+                );
             }
             if usable {
                 for ((f, x), p) in feats.iter_mut().zip(xs).zip(ps) {
@@ -222,6 +232,24 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         system.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
     }
 
+    /// [`System::refines_bounds`](crate::system::System::refines_bounds).
+    fn refines(&self, system: &S) -> bool {
+        system.refines_bounds()
+    }
+
+    /// [`System::refine_time_lower_bounds`](crate::system::System::refine_time_lower_bounds):
+    /// the bound each prediction is clamped to.
+    fn refine_bounds(
+        &self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        bounds: &mut [f32],
+    ) {
+        system.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds);
+    }
+
     fn batch_hint(&self) -> usize {
         self.batch.max(1)
     }
@@ -257,7 +285,7 @@ mod tests {
     use crate::world::World;
 
     #[test]
-    fn scores_are_network_predictions_clamped_to_the_lower_bound() {
+    fn scores_are_network_predictions_clamped_to_the_raised_lower_bound() {
         let mlp = crate::nn::embedded::dubins().unwrap();
         let mut sc = LearnedScorer::new::<DubinsCar>(mlp.clone()).unwrap();
         let car = DubinsCar::new(DubinsParams {
@@ -280,12 +308,26 @@ mod tests {
             car.features(mlp.features(), x, &to, &mut f);
             let raw = mlp.predict(&f);
             let lb = TransitionScorer::<DubinsCar>::lower_bound(&sc, &car, x, &to);
-            assert_eq!(s.to_bits(), raw.max(lb).to_bits());
-            assert!(*s >= lb);
+            // The clamp is the bound raised by the six-word bound.
+            let mut raised = [lb];
+            let target = PreparedState::new(&car, &to);
+            TransitionScorer::<DubinsCar>::refine_bounds(
+                &sc,
+                &car,
+                core::slice::from_ref(x),
+                &[car.prepare(x)],
+                &target,
+                &mut raised,
+            );
+            assert!(raised[0] >= lb);
+            assert_eq!(s.to_bits(), raw.max(raised[0]).to_bits());
+            assert!(*s >= raised[0]);
             clamped += usize::from(raw < lb);
         }
         assert_eq!(sc.evaluations, 37);
-        // On random far-apart pairs a reasonable network rarely undercuts the bound.
+        // On random far-apart pairs a reasonable network rarely undercuts
+        // the cheap bound (the raised one is within 10⁻⁵ of the exact cost,
+        // which it undercuts about half the time).
         assert!(clamped < 37 / 2, "{clamped} predictions below the bound");
     }
 }

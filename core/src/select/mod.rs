@@ -150,8 +150,31 @@ pub trait TransitionScorer<S: System> {
         self.score_batch(system, from, &to.state, out)
     }
 
+    /// Whether [`TransitionScorer::refine_bounds`] raises bounds (the
+    /// default refines nothing).
+    fn refines(&self, _system: &S) -> bool {
+        false
+    }
+
+    /// Raises each `bounds[i]`, the [`TransitionScorer::lower_bounds_prepared`]
+    /// of `from[i]`, to a tighter lower bound of its score that costs more
+    /// (for example [`System::refine_time_lower_bounds`]): what a bounded
+    /// search computes only for the candidates it is about to score, to
+    /// skip those that cannot win. The same bits for the same inputs; the
+    /// default leaves the bounds as they are.
+    fn refine_bounds(
+        &self,
+        _system: &S,
+        _from: &[S::State],
+        _prepared: &[Prepared],
+        _to: &PreparedState<S::State>,
+        _bounds: &mut [f32],
+    ) {
+    }
+
     /// [`TransitionScorer::score_prepared`] of candidates whose
-    /// [`TransitionScorer::lower_bounds_prepared`] the caller already
+    /// [`TransitionScorer::lower_bounds_prepared`], raised by
+    /// [`TransitionScorer::refine_bounds`], the caller already
     /// computed: on entry `scores[i]` holds that bound of `from[i]` (its
     /// bits, or `−∞` where it was NaN), on return the score. A scorer
     /// whose score is clamped to the bound reuses it instead of computing

@@ -307,6 +307,28 @@ impl System for DubinsCar {
         length_lower_bound(a, pa, b, pb, rho) / self.params.speed_max
     }
 
+    /// The six-word bound ([`dubins_words`](super::dubins_words)): within
+    /// a relative 10⁻⁵ (and the arctangent's error) of the Dubins time.
+    fn refines_bounds(&self) -> bool {
+        true
+    }
+
+    /// Each bound raised to the six-word bound over `v_max`.
+    fn refine_time_lower_bounds(
+        &self,
+        from: &[[f32; 3]],
+        pf: &[Prepared],
+        to: &[f32; 3],
+        pt: &Prepared,
+        bounds: &mut [f32],
+    ) {
+        let rho = 1.0 / self.params.turn_rate;
+        let scale = 1.0 / self.params.speed_max;
+        raise_to_words_of(from, pf, [to[0], to[1]], pt, rho, scale, bounds, |x| {
+            [x[0], x[1]]
+        });
+    }
+
     /// [`length_lower_bounds`] over `v_max`.
     fn time_lower_bounds_prepared(
         &self,
@@ -604,54 +626,84 @@ pub(crate) fn length_lower_bounds_of<X>(
     out: &mut [f32],
     xy: impl Fn(&X) -> [f32; 2],
 ) {
+    run_lanes(&mut Lengths {
+        from,
+        pf,
+        to,
+        pt,
+        rho,
+        out,
+        xy: &xy,
+    });
+}
+
+/// Per-pose work on lanes of any width, for [`run_lanes`].
+trait PoseLanes {
+    /// Poses in the batch.
+    fn len(&self) -> usize;
+    /// The work for poses `lo..hi`, `V::WIDTH` at a time.
+    fn run<V: crate::lanes::Packed>(&mut self, lo: usize, hi: usize);
+}
+
+/// Runs a batch through four lanes ([`F32x4`]), or on x86-64 CPUs with
+/// AVX2 eight at a time ([`F32x8`](crate::lanes::F32x8)) with a last group
+/// of at most four through four lanes: the same bits, as every lane
+/// computes what one scalar would.
+#[inline(always)]
+fn run_lanes<B: PoseLanes>(b: &mut B) {
     #[cfg(target_arch = "x86_64")]
     if crate::lanes::wide_lanes() {
         // SAFETY: the CPU runs AVX2 (just checked).
-        unsafe { length_lower_bounds_wide(from, pf, to, pt, rho, out, &xy) };
+        unsafe { run_lanes_wide(b) };
         return;
     }
-    length_lower_bounds_in::<F32x4, X>(from, pf, to, pt, rho, out, &xy);
+    let n = b.len();
+    b.run::<F32x4>(0, n);
 }
 
-/// [`length_lower_bounds_of`] eight poses per step ([`F32x8`]), a last
-/// group of at most four through [`F32x4`]: the same bits, as every lane
-/// computes what one scalar would.
+/// [`run_lanes`] with eight lanes.
 ///
 /// # Safety
 /// The CPU supports AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn length_lower_bounds_wide<X>(
-    from: &[X],
-    pf: &[Prepared],
-    to: [f32; 2],
-    pt: &Prepared,
-    rho: f32,
-    out: &mut [f32],
-    xy: &impl Fn(&X) -> [f32; 2],
-) {
-    let n = from.len().min(pf.len()).min(out.len());
+unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
+    let n = b.len();
     // Full groups of eight, and a rest of five to seven; four or fewer
     // left go through four lanes.
     let wide = if n % 8 > 4 { n } else { n - n % 8 };
-    length_lower_bounds_in::<crate::lanes::F32x8, X>(
-        &from[..wide],
-        &pf[..wide],
-        to,
-        pt,
-        rho,
-        &mut out[..wide],
-        xy,
-    );
-    length_lower_bounds_in::<F32x4, X>(
-        &from[wide..n],
-        &pf[wide..n],
-        to,
-        pt,
-        rho,
-        &mut out[wide..n],
-        xy,
-    );
+    b.run::<crate::lanes::F32x8>(0, wide);
+    b.run::<F32x4>(wide, n);
+}
+
+/// [`length_lower_bounds_of`]'s batch.
+struct Lengths<'a, X, F> {
+    from: &'a [X],
+    pf: &'a [Prepared],
+    to: [f32; 2],
+    pt: &'a Prepared,
+    rho: f32,
+    out: &'a mut [f32],
+    xy: &'a F,
+}
+
+impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Lengths<'_, X, F> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.from.len().min(self.pf.len()).min(self.out.len())
+    }
+    #[inline(always)]
+    fn run<V: crate::lanes::Packed>(&mut self, lo: usize, hi: usize) {
+        length_lower_bounds_in::<V, X>(
+            &self.from[lo..hi],
+            &self.pf[lo..hi],
+            self.to,
+            self.pt,
+            self.rho,
+            &mut self.out[lo..hi],
+            self.xy,
+        );
+    }
 }
 
 /// [`length_lower_bounds_of`] on lanes `V`, `V::WIDTH` poses per step.
@@ -688,6 +740,145 @@ fn length_lower_bounds_in<V: crate::lanes::Packed, X>(
         )
         .store();
         os[..n].copy_from_slice(&l[..n]);
+    }
+}
+
+/// Raises each `out[i]` to at least the six-word Dubins bound
+/// ([`dubins_words`](super::dubins_words)) of the pose `(xy(from[i]),
+/// heading)` (cosine and sine the first two of `pf[i]`) to `to` (`pt`),
+/// scaled by `scale` (`1/v_max` for a time): the same bits per pose
+/// through four lanes, or eight on x86-64 CPUs with AVX2.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn raise_to_words_of<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    scale: f32,
+    out: &mut [f32],
+    xy: impl Fn(&X) -> [f32; 2],
+) {
+    #[cfg(target_arch = "x86_64")]
+    run_lanes(&mut Words {
+        from,
+        pf,
+        to,
+        pt,
+        rho,
+        scale,
+        out,
+        xy: &xy,
+    });
+    // Without SIMD registers four lanes are four scalars: one pose at a
+    // time through one out-of-line copy of the bound keeps the code small
+    // (the same bits per pose).
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let inv = 1.0 / rho;
+        for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
+            let q = xy(x);
+            let l = words_lower_bound_scalar(
+                (to[0] - q[0]) * inv,
+                (to[1] - q[1]) * inv,
+                p[0],
+                p[1],
+                pt[0],
+                pt[1],
+            );
+            if !(o.is_nan() || *o < f32::MIN) {
+                *o = crate::lanes::Lanes::max(l * (rho * scale), *o);
+            }
+        }
+    }
+}
+
+/// The six-word bound of one pose, out of line (see [`raise_to_words_of`]).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(never)]
+fn words_lower_bound_scalar(dx: f32, dy: f32, ca: f32, sa: f32, cb: f32, sb: f32) -> f32 {
+    super::dubins_words::words_lower_bound_lanes::<f32>(dx, dy, ca, sa, cb, sb)
+}
+
+/// [`raise_to_words_of`]'s batch.
+#[cfg(target_arch = "x86_64")]
+struct Words<'a, X, F> {
+    from: &'a [X],
+    pf: &'a [Prepared],
+    to: [f32; 2],
+    pt: &'a Prepared,
+    rho: f32,
+    scale: f32,
+    out: &'a mut [f32],
+    xy: &'a F,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Words<'_, X, F> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.from.len().min(self.pf.len()).min(self.out.len())
+    }
+    #[inline(always)]
+    fn run<V: crate::lanes::Packed>(&mut self, lo: usize, hi: usize) {
+        raise_to_words_in::<V, X>(
+            &self.from[lo..hi],
+            &self.pf[lo..hi],
+            self.to,
+            self.pt,
+            self.rho,
+            self.scale,
+            &mut self.out[lo..hi],
+            self.xy,
+        );
+    }
+}
+
+/// [`raise_to_words_of`] on lanes `V`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+#[cfg(target_arch = "x86_64")]
+fn raise_to_words_in<V: crate::lanes::Packed, X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    scale: f32,
+    out: &mut [f32],
+    xy: &impl Fn(&X) -> [f32; 2],
+) {
+    let w = V::WIDTH;
+    let inv = 1.0 / rho;
+    let (cb, sb) = (V::splat(pt[0]), V::splat(pt[1]));
+    for ((xs, ps), os) in from.chunks(w).zip(pf.chunks(w)).zip(out.chunks_mut(w)) {
+        let n = xs.len().min(ps.len()).min(os.len());
+        let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 8], [0.0f32; 8], [1.0f32; 8], [0.0f32; 8]);
+        let mut cur = [0.0f32; 8];
+        for k in 0..n {
+            let p = xy(&xs[k]);
+            dx[k] = (to[0] - p[0]) * inv;
+            dy[k] = (to[1] - p[1]) * inv;
+            ca[k] = ps[k][0];
+            sa[k] = ps[k][1];
+            cur[k] = os[k];
+        }
+        let l = super::dubins_words::words_lower_bound_lanes(
+            V::load(&dx),
+            V::load(&dy),
+            V::load(&ca),
+            V::load(&sa),
+            cb,
+            sb,
+        );
+        // A NaN or −∞ bound (a NaN one passed on as "none") stays as it
+        // is, so a clamp to it clamps nothing either way.
+        let cur = V::load(&cur);
+        let raised = (l * V::splat(rho * scale)).max(cur);
+        let raised = V::select(cur.lt(V::splat(f32::MIN)), cur, raised);
+        let t = V::select(cur.is_nan(), cur, raised).store();
+        os[..n].copy_from_slice(&t[..n]);
     }
 }
 
@@ -969,15 +1160,15 @@ mod tests {
                 let mut wide = [0.0f32; 21];
                 // SAFETY: the CPU runs AVX2 (checked).
                 unsafe {
-                    length_lower_bounds_wide(
-                        &from[..n],
-                        &pf[..n],
-                        [to[0], to[1]],
-                        &pt,
+                    run_lanes_wide(&mut Lengths {
+                        from: &from[..n],
+                        pf: &pf[..n],
+                        to: [to[0], to[1]],
+                        pt: &pt,
                         rho,
-                        &mut wide[..n],
-                        &xy,
-                    )
+                        out: &mut wide[..n],
+                        xy: &xy,
+                    })
                 };
                 for i in 0..n {
                     assert_eq!(

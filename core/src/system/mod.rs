@@ -20,6 +20,7 @@
 //! Every trajectory cost in this crate is its duration.
 
 pub mod dubins;
+pub mod dubins_words;
 pub mod pendulum;
 pub mod trailer;
 
@@ -188,6 +189,29 @@ pub trait System {
         for ((o, x), p) in out.iter_mut().zip(from).zip(pf) {
             *o = self.time_lower_bound_prepared(x, p, to, pt);
         }
+    }
+
+    /// Whether [`System::refine_time_lower_bounds`] can raise bounds (the
+    /// default refines nothing).
+    fn refines_bounds(&self) -> bool {
+        false
+    }
+
+    /// Raises each `bounds[i]`, the [`System::time_lower_bounds_prepared`]
+    /// of `from[i]` (prepared `pf[i]`) to `to`, to a tighter lower bound
+    /// that costs more to compute, for the candidates a bounded search is
+    /// about to score: a pure function of its inputs (the same bits for
+    /// the same bound, state and target), never below the bound it was
+    /// given and still a lower bound on the true time. The default leaves
+    /// the bounds as they are.
+    fn refine_time_lower_bounds(
+        &self,
+        _from: &[Self::State],
+        _pf: &[Prepared],
+        _to: &Self::State,
+        _pt: &Prepared,
+        _bounds: &mut [f32],
+    ) {
     }
 
     /// A lower bound on the time from `x` to any state of `goal` (0 inside
