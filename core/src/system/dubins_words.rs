@@ -227,7 +227,7 @@ mod tests {
     #[test]
     fn below_the_exact_length_and_close_to_it() {
         let mut rng = Rng::seed(3);
-        let mut ratio_sum = 0.0f64;
+        let (mut ratio_sum, mut cheap_sum) = (0.0f64, 0.0f64);
         let mut n = 0;
         for i in 0..400_000 {
             let rho = [0.3f32, 1.0, 2.0, 7.0][i % 4];
@@ -249,13 +249,19 @@ mod tests {
                 "{a:?} {b:?} rho {rho}: {lb} > {ex}"
             );
             if ex > 1e-3 {
+                let pa = [libm::cosf(a[2]), libm::sinf(a[2]), 0.0, 0.0];
+                let pb = [libm::cosf(b[2]), libm::sinf(b[2]), 0.0, 0.0];
+                let cheap = crate::system::dubins::length_lower_bound(&a, &pa, &b, &pb, rho);
                 ratio_sum += f64::from(lb / ex);
+                cheap_sum += f64::from(cheap / ex);
                 n += 1;
             }
         }
-        let mean = ratio_sum / n as f64;
-        // The cheap bound of `length_lower_bound` averages about 0.8 here.
+        let (mean, cheap) = (ratio_sum / n as f64, cheap_sum / n as f64);
+        std::println!("mean bound / exact: six words {mean:.4}, cheap {cheap:.4}");
         assert!(mean > 0.99, "mean bound / exact {mean}");
+        // Tighter than the cheap bound it raises.
+        assert!(mean > cheap + 0.02, "six words {mean}, cheap {cheap}");
     }
 
     #[test]
