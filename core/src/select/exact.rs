@@ -110,14 +110,7 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
     /// Prepares each state and the target, then
     /// [`TransitionScorer::score_prepared`].
     fn score_batch(&mut self, car: &DubinsCar, from: &[[f32; 3]], to: &[f32; 3], out: &mut [f32]) {
-        let target = PreparedState::new(car, to);
-        let mut prepared = [[0.0; 4]; 16];
-        for (xs, os) in from.chunks(16).zip(out.chunks_mut(16)) {
-            for (p, x) in prepared.iter_mut().zip(xs) {
-                *p = car.prepare(x);
-            }
-            self.score_prepared(car, xs, &prepared[..xs.len()], &target, os);
-        }
+        super::score_batch_prepared(self, car, from, to, out);
     }
 
     fn lower_bound(&self, car: &DubinsCar, from: &[f32; 3], to: &[f32; 3]) -> f32 {

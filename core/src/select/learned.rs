@@ -162,14 +162,7 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
     /// Prepares each state and the target, then
     /// [`TransitionScorer::score_prepared`].
     fn score_batch(&mut self, system: &S, from: &[S::State], to: &S::State, out: &mut [f32]) {
-        let target = PreparedState::new(system, to);
-        let mut prepared = [[0.0; 4]; CHUNK];
-        for (xs, os) in from.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-            for (p, x) in prepared.iter_mut().zip(xs) {
-                *p = system.prepare(x);
-            }
-            self.score_prepared(system, xs, &prepared[..xs.len()], &target, os);
-        }
+        super::score_batch_prepared(self, system, from, to, out);
     }
 
     fn prepares(&self) -> bool {

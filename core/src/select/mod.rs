@@ -434,6 +434,29 @@ impl Choice {
 /// Candidates scored per batch by the scanning selectors.
 pub const BATCH: usize = 32;
 
+/// [`TransitionScorer::score_batch`] for a scorer that
+/// [`prepares`](TransitionScorer::prepares) states: prepares the target and
+/// each state (16 at a time), then calls
+/// [`TransitionScorer::score_prepared`], so that a scan and a bounded
+/// search score with the same bits.
+pub fn score_batch_prepared<S: System, Sc: TransitionScorer<S> + ?Sized>(
+    scorer: &mut Sc,
+    system: &S,
+    from: &[S::State],
+    to: &S::State,
+    out: &mut [f32],
+) {
+    const CHUNK: usize = 16;
+    let target = PreparedState::new(system, to);
+    let mut prepared = [[0.0; 4]; CHUNK];
+    for (xs, os) in from.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+        for (p, x) in prepared.iter_mut().zip(xs) {
+            *p = system.prepare(x);
+        }
+        scorer.score_prepared(system, xs, &prepared[..xs.len()], &target, os);
+    }
+}
+
 /// Scores every admitted node of the tree, in batches of [`BATCH`].
 pub fn scan<S: System, Sc: TransitionScorer<S>>(
     scorer: &mut Sc,

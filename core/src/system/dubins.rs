@@ -626,7 +626,7 @@ pub(crate) fn length_lower_bounds_of<X>(
     out: &mut [f32],
     xy: impl Fn(&X) -> [f32; 2],
 ) {
-    run_lanes(&mut Lengths {
+    run_lanes(&mut Poses {
         from,
         pf,
         to,
@@ -634,6 +634,7 @@ pub(crate) fn length_lower_bounds_of<X>(
         rho,
         out,
         xy: &xy,
+        bound: PoseBound::Length,
     });
 }
 
@@ -676,8 +677,24 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
     b.run::<F32x4>(wide, n);
 }
 
-/// [`length_lower_bounds_of`]'s batch.
-struct Lengths<'a, X, F> {
+/// What a [`Poses`] batch computes per pose.
+#[derive(Clone, Copy)]
+enum PoseBound {
+    /// `out[i]` ← [`length_lower_bound`].
+    Length,
+    /// `out[i]` raised to the six-word bound times `scale`
+    /// ([`raise_to_words_of`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Words {
+        /// Factor from a length to the bound's unit.
+        scale: f32,
+    },
+}
+
+/// The poses `(xy(from[i]), heading)` (cosine and sine the first two of
+/// `pf[i]`) against the pose `to` (`pt`), for [`run_lanes`]:
+/// [`length_lower_bounds_of`] and [`raise_to_words_of`].
+struct Poses<'a, X, F> {
     from: &'a [X],
     pf: &'a [Prepared],
     to: [f32; 2],
@@ -685,62 +702,75 @@ struct Lengths<'a, X, F> {
     rho: f32,
     out: &'a mut [f32],
     xy: &'a F,
+    bound: PoseBound,
 }
 
-impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Lengths<'_, X, F> {
+impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Poses<'_, X, F> {
     #[inline(always)]
     fn len(&self) -> usize {
         self.from.len().min(self.pf.len()).min(self.out.len())
     }
+
     #[inline(always)]
     fn run<V: crate::lanes::Packed>(&mut self, lo: usize, hi: usize) {
-        length_lower_bounds_in::<V, X>(
-            &self.from[lo..hi],
-            &self.pf[lo..hi],
-            self.to,
-            self.pt,
-            self.rho,
-            &mut self.out[lo..hi],
-            self.xy,
-        );
+        match self.bound {
+            PoseBound::Length => pose_lanes::<V, X, F, false>(self, lo, hi, 0.0),
+            PoseBound::Words { scale } => pose_lanes::<V, X, F, true>(self, lo, hi, scale),
+        }
     }
 }
 
-/// [`length_lower_bounds_of`] on lanes `V`, `V::WIDTH` poses per step.
+/// [`Poses`]' work for poses `lo..hi`, `V::WIDTH` per step: offsets and
+/// headings gathered into lanes, the length bound or (`WORDS`) the bound
+/// raised to the six-word bound times `scale`, the lanes stored.
 #[inline(always)]
-fn length_lower_bounds_in<V: crate::lanes::Packed, X>(
-    from: &[X],
-    pf: &[Prepared],
-    to: [f32; 2],
-    pt: &Prepared,
-    rho: f32,
-    out: &mut [f32],
-    xy: &impl Fn(&X) -> [f32; 2],
+fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bool>(
+    b: &mut Poses<'_, X, F>,
+    lo: usize,
+    hi: usize,
+    scale: f32,
 ) {
     let w = V::WIDTH;
-    let (cb, sb) = (V::splat(pt[0]), V::splat(pt[1]));
+    let (cb, sb) = (V::splat(b.pt[0]), V::splat(b.pt[1]));
+    let (to, rho, xy) = (b.to, b.rho, b.xy);
+    let from = &b.from[lo..hi];
+    let pf = &b.pf[lo..hi];
+    let out = &mut b.out[lo..hi];
     for ((xs, ps), os) in from.chunks(w).zip(pf.chunks(w)).zip(out.chunks_mut(w)) {
         let n = xs.len().min(ps.len()).min(os.len());
         let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 8], [0.0f32; 8], [1.0f32; 8], [0.0f32; 8]);
+        let mut cur = [0.0f32; 8];
         for k in 0..n {
             let p = xy(&xs[k]);
             dx[k] = to[0] - p[0];
             dy[k] = to[1] - p[1];
             ca[k] = ps[k][0];
             sa[k] = ps[k][1];
+            if WORDS {
+                cur[k] = os[k];
+            }
         }
-        let l = length_lower_bound_lane(
-            V::load(&dx),
-            V::load(&dy),
-            V::load(&ca),
-            V::load(&sa),
-            cb,
-            sb,
-            rho,
-        )
+        let (ca, sa) = (V::load(&ca), V::load(&sa));
+        let t = if WORDS {
+            let inv = V::splat(1.0 / rho);
+            let (dx, dy) = (V::load(&dx) * inv, V::load(&dy) * inv);
+            let l = super::dubins_words::words_lower_bound_lanes(dx, dy, ca, sa, cb, sb);
+            raise(V::load(&cur), l, rho * scale)
+        } else {
+            length_lower_bound_lane(V::load(&dx), V::load(&dy), ca, sa, cb, sb, rho)
+        }
         .store();
-        os[..n].copy_from_slice(&l[..n]);
+        os[..n].copy_from_slice(&t[..n]);
     }
+}
+
+/// A bound `cur` raised to `l · k`; a NaN or −∞ one (a NaN bound passed on
+/// as "none") stays as it is, so a clamp to it clamps nothing either way.
+#[inline(always)]
+fn raise<V: Lanes>(cur: V, l: V, k: f32) -> V {
+    let raised = (l * V::splat(k)).max(cur);
+    let raised = V::select(cur.lt(V::splat(f32::MIN)), cur, raised);
+    V::select(cur.is_nan(), cur, raised)
 }
 
 /// Raises each `out[i]` to at least the six-word Dubins bound
@@ -761,15 +791,15 @@ pub(crate) fn raise_to_words_of<X>(
     xy: impl Fn(&X) -> [f32; 2],
 ) {
     #[cfg(target_arch = "x86_64")]
-    run_lanes(&mut Words {
+    run_lanes(&mut Poses {
         from,
         pf,
         to,
         pt,
         rho,
-        scale,
         out,
         xy: &xy,
+        bound: PoseBound::Words { scale },
     });
     // Without SIMD registers four lanes are four scalars: one pose at a
     // time through one out-of-line copy of the bound keeps the code small
@@ -787,9 +817,7 @@ pub(crate) fn raise_to_words_of<X>(
                 pt[0],
                 pt[1],
             );
-            if !(o.is_nan() || *o < f32::MIN) {
-                *o = crate::lanes::Lanes::max(l * (rho * scale), *o);
-            }
+            *o = raise(*o, l, rho * scale);
         }
     }
 }
@@ -799,87 +827,6 @@ pub(crate) fn raise_to_words_of<X>(
 #[inline(never)]
 fn words_lower_bound_scalar(dx: f32, dy: f32, ca: f32, sa: f32, cb: f32, sb: f32) -> f32 {
     super::dubins_words::words_lower_bound_lanes::<f32>(dx, dy, ca, sa, cb, sb)
-}
-
-/// [`raise_to_words_of`]'s batch.
-#[cfg(target_arch = "x86_64")]
-struct Words<'a, X, F> {
-    from: &'a [X],
-    pf: &'a [Prepared],
-    to: [f32; 2],
-    pt: &'a Prepared,
-    rho: f32,
-    scale: f32,
-    out: &'a mut [f32],
-    xy: &'a F,
-}
-
-#[cfg(target_arch = "x86_64")]
-impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Words<'_, X, F> {
-    #[inline(always)]
-    fn len(&self) -> usize {
-        self.from.len().min(self.pf.len()).min(self.out.len())
-    }
-    #[inline(always)]
-    fn run<V: crate::lanes::Packed>(&mut self, lo: usize, hi: usize) {
-        raise_to_words_in::<V, X>(
-            &self.from[lo..hi],
-            &self.pf[lo..hi],
-            self.to,
-            self.pt,
-            self.rho,
-            self.scale,
-            &mut self.out[lo..hi],
-            self.xy,
-        );
-    }
-}
-
-/// [`raise_to_words_of`] on lanes `V`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-#[cfg(target_arch = "x86_64")]
-fn raise_to_words_in<V: crate::lanes::Packed, X>(
-    from: &[X],
-    pf: &[Prepared],
-    to: [f32; 2],
-    pt: &Prepared,
-    rho: f32,
-    scale: f32,
-    out: &mut [f32],
-    xy: &impl Fn(&X) -> [f32; 2],
-) {
-    let w = V::WIDTH;
-    let inv = 1.0 / rho;
-    let (cb, sb) = (V::splat(pt[0]), V::splat(pt[1]));
-    for ((xs, ps), os) in from.chunks(w).zip(pf.chunks(w)).zip(out.chunks_mut(w)) {
-        let n = xs.len().min(ps.len()).min(os.len());
-        let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 8], [0.0f32; 8], [1.0f32; 8], [0.0f32; 8]);
-        let mut cur = [0.0f32; 8];
-        for k in 0..n {
-            let p = xy(&xs[k]);
-            dx[k] = (to[0] - p[0]) * inv;
-            dy[k] = (to[1] - p[1]) * inv;
-            ca[k] = ps[k][0];
-            sa[k] = ps[k][1];
-            cur[k] = os[k];
-        }
-        let l = super::dubins_words::words_lower_bound_lanes(
-            V::load(&dx),
-            V::load(&dy),
-            V::load(&ca),
-            V::load(&sa),
-            cb,
-            sb,
-        );
-        // A NaN or −∞ bound (a NaN one passed on as "none") stays as it
-        // is, so a clamp to it clamps nothing either way.
-        let cur = V::load(&cur);
-        let raised = (l * V::splat(rho * scale)).max(cur);
-        let raised = V::select(cur.lt(V::splat(f32::MIN)), cur, raised);
-        let t = V::select(cur.is_nan(), cur, raised).store();
-        os[..n].copy_from_slice(&t[..n]);
-    }
 }
 
 /// The body of [`length_lower_bound`], from the offset `(dx, dy)` of `b`
@@ -1139,15 +1086,17 @@ mod tests {
             let pt = [cos(to[2]), sin(to[2]), 0.0, 0.0];
             let xy = |x: &[f32; 3]| [x[0], x[1]];
             let mut narrow = [0.0f32; 21];
-            length_lower_bounds_in::<F32x4, [f32; 3]>(
-                &from[..n],
-                &pf[..n],
-                [to[0], to[1]],
-                &pt,
+            Poses {
+                from: &from[..n],
+                pf: &pf[..n],
+                to: [to[0], to[1]],
+                pt: &pt,
                 rho,
-                &mut narrow[..n],
-                &xy,
-            );
+                out: &mut narrow[..n],
+                xy: &xy,
+                bound: PoseBound::Length,
+            }
+            .run::<F32x4>(0, n);
             let mut any = [0.0f32; 21];
             length_lower_bounds(&from[..n], &pf[..n], &to, &pt, rho, &mut any[..n]);
             for i in 0..n {
@@ -1160,7 +1109,7 @@ mod tests {
                 let mut wide = [0.0f32; 21];
                 // SAFETY: the CPU runs AVX2 (checked).
                 unsafe {
-                    run_lanes_wide(&mut Lengths {
+                    run_lanes_wide(&mut Poses {
                         from: &from[..n],
                         pf: &pf[..n],
                         to: [to[0], to[1]],
@@ -1168,6 +1117,7 @@ mod tests {
                         rho,
                         out: &mut wide[..n],
                         xy: &xy,
+                        bound: PoseBound::Length,
                     })
                 };
                 for i in 0..n {

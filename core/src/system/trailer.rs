@@ -84,13 +84,6 @@
 //! * **the trailer's heading**: `|Δθ2| / (v_max (1 + |a| Ω) / L2)`, as
 //!   `|θ̇2| ≤ v_H / L2` with the hitch speed `v_H ≤ v_max (1 + |a| Ω)`.
 //!
-//! The trailer does not refine its bound
-//! ([`System::refine_time_lower_bounds`]): raising it to the six-word
-//! Dubins bound of the tractor's poses ([`dubins_words`](super::dubins_words))
-//! before scoring was measured (learned RRT and AO-RRT on
-//! `trailer_walls`, 20 seeds) to drop only a tenth of the candidates and
-//! to make an iteration dearer (88 → 112 µs for RRT), so it is left out.
-//!
 //! It therefore covers the straight-line distance over `v_max` and the
 //! tractor's heading change over `Ω v_max` (terms of the Dubins bound),
 //! and adds what turning costs: a goal behind the tractor, for example, is
@@ -99,6 +92,13 @@
 //! ([`DubinsCar`](super::dubins::DubinsCar)'s) on the tractor's
 //! coordinates, with the same relative `2⁻¹⁶`, and the trailer's heading
 //! gap to the box.
+//!
+//! The trailer does not refine its bound
+//! ([`System::refine_time_lower_bounds`]): raising it to the six-word
+//! Dubins bound of the tractor's poses ([`dubins_words`](super::dubins_words))
+//! before scoring was measured (learned RRT and AO-RRT on
+//! `trailer_walls`, 20 seeds) to drop only a tenth of the candidates and
+//! to make an iteration dearer (88 → 112 µs for RRT), so it is left out.
 //!
 //! [`System::goal_time_lower_bound`] is the larger of the distance from the
 //! tractor's reference point to the goal disc over `v_max`, and, with a
