@@ -77,6 +77,7 @@ pub use heap::HeapItem;
 pub use kd::{IndexArrays, IndexStorage, KdIndex, KdNode, Link};
 pub use point_set::PointSet;
 pub use search::Visitor;
+pub(crate) use search::LEAF_CHUNK;
 
 use crate::math::wrap_angle;
 use crate::system::{weighted_sq_distance, System, Vector};

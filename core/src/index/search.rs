@@ -31,8 +31,19 @@ const RUN_ROOM_MIN: usize = 4 * (LEAF_CHUNK + 1);
 /// [`RUN`] or [`POINT`] tag.
 pub(super) const MAX_POOL: usize = RUN as usize - 1;
 
-/// Points of a leaf handed to [`Visitor::point_bounds`] at once.
-const LEAF_CHUNK: usize = 16;
+/// Points of a leaf handed to [`Visitor::point_bounds`] at once: a whole
+/// leaf of the learned and exact selectors' bucket
+/// (`select::indexed::PREPARED_BUCKET`), gathered, bounded and kept in one
+/// call (with chunks of 16 that bucket saved 6.6 % of a learned maze
+/// run's instructions instead of 8.9 %). On a microcontroller (no
+/// operating system) 16: a chunk's arrays live on the stack, and the
+/// Cortex-M3 board's learned run, with 64 KiB of RAM, has no room for
+/// twice as many.
+#[cfg(not(target_os = "none"))]
+pub(crate) const LEAF_CHUNK: usize = 32;
+/// See the host's value.
+#[cfg(target_os = "none")]
+pub(crate) const LEAF_CHUNK: usize = 16;
 
 /// What a best-first search asks of its user.
 pub trait Visitor<X> {

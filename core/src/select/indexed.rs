@@ -95,7 +95,18 @@ pub const DEFAULT_BUCKET: usize = 8;
 /// pendulum, trailer) and 10 % fewer over 6 000 iterations of AO-RRT's
 /// anytime phase, while a Euclidean AO-RRT run of 30 000 iterations takes
 /// 1.9 % more, so the Euclidean selector keeps [`DEFAULT_BUCKET`].
-pub const PREPARED_BUCKET: usize = 16;
+///
+/// Since the car's six-word bound a leaf costs about five cell bounds to
+/// open, and 32 (bounded 32 at a time) beats 16: callgrind, the same
+/// trees, 6 000 iterations at Ω = 0.5 unless given, learned RRT on the
+/// maze 704.0 M → 641.1 M instructions (−8.9 %), the pocket −12.6 %, the
+/// forest −7.1 %, the open scene −7.4 %, the maze at Ω = π −1.9 %; AO-RRT
+/// on the open scene −9.0 %, SST on the forest −3.4 %, the exact cost on
+/// the maze and the pocket −8.5 % and −12.3 %; the trailer (3 000 RRT
+/// iterations) −4.0 %, its AO-RRT −2.8 %; the pendulum's SST −4.0 %, its
+/// first RRT solutions (8 seeds) −2.8 %. Of the sizes tried (20, 24, 28,
+/// 32, 48) 32 is the only one better than 16 on every one of these runs.
+pub const PREPARED_BUCKET: usize = 32;
 
 /// A selector that searches the spatial index with a scorer's lower bounds.
 #[derive(Debug)]
@@ -458,8 +469,9 @@ fn query_target<S: System>(
     }
 }
 
-/// Nodes of a leaf bounded together.
-const LEAF_BATCH: usize = 16;
+/// Nodes of a leaf bounded together: as many as the search hands over at
+/// once (a whole leaf of [`PREPARED_BUCKET`] on a host).
+const LEAF_BATCH: usize = crate::index::LEAF_CHUNK;
 
 /// The working arrays of a query: the candidates collected for the next
 /// [`TransitionScorer::score_prepared`], and the states of a leaf's nodes
