@@ -22,6 +22,13 @@
 //! between 1 and 3, a hidden `.NAME.*.tmp.EXT` file may be left behind,
 //! but the real name still holds the old, whole file.
 //!
+//! A name that already holds something other than a regular file – a
+//! device such as `/dev/null` or `/dev/stdout`, a named pipe – is written
+//! in place instead: renaming a file over it would replace the device
+//! with a regular file (for a user allowed to write its folder, such as
+//! root and `/dev`), and every later reader of `/dev/null` would read what
+//! had been written to it.
+//!
 //! Appending is different: the benchmark's records file grows by one JSON
 //! line per run, and rewriting it each time would be quadratic.
 //! [`append_line`] writes each line with a single `write` call on a file
@@ -74,6 +81,18 @@ fn folder(path: &Path) -> &Path {
     }
 }
 
+/// Whether `path` names something that exists and is neither a regular
+/// file nor a folder (a device, a named pipe, a socket): such a name is
+/// written in place, never renamed over (see the module docs).
+fn is_special(path: &Path) -> bool {
+    std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
+
+/// Opens the special file `path` for writing, in place.
+fn open_in_place(path: &Path) -> io::Result<File> {
+    OpenOptions::new().write(true).open(path)
+}
+
 /// Removes the temporary file unless it was renamed into place.
 struct Guard {
     tmp: PathBuf,
@@ -103,6 +122,9 @@ fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
 
 /// Replaces `path` with `bytes`, atomically (see the module docs).
 pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> io::Result<()> {
+    if is_special(path) {
+        return open_in_place(path)?.write_all(bytes.as_ref());
+    }
     let tmp = temp_path(path);
     let mut guard = Guard {
         tmp: tmp.clone(),
@@ -135,6 +157,14 @@ pub fn write_with<T>(
         armed: true,
     };
     let value = fill(&tmp)?;
+    if is_special(path) {
+        // Copied in place; the guard removes the temporary file.
+        let copied = File::open(&tmp).and_then(|mut from| {
+            open_in_place(path).and_then(|mut to| io::copy(&mut from, &mut to))
+        });
+        copied.with_context(|| format!("writing {}", path.display()))?;
+        return Ok(value);
+    }
     commit(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
     guard.armed = false;
     Ok(value)
@@ -153,6 +183,15 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Starts writing `path` (nothing changes there until the commit).
     pub fn create(path: &Path) -> io::Result<AtomicFile> {
+        if is_special(path) {
+            // Written in place: no temporary file (an empty `tmp`), and
+            // the commit only flushes.
+            return Ok(AtomicFile {
+                writer: Some(io::BufWriter::new(open_in_place(path)?)),
+                tmp: PathBuf::new(),
+                path: path.to_path_buf(),
+            });
+        }
         let tmp = temp_path(path);
         let file = File::create(&tmp)?;
         Ok(AtomicFile {
@@ -164,9 +203,16 @@ impl AtomicFile {
 
     /// Flushes, syncs and renames the file into place.
     pub fn commit(mut self) -> io::Result<()> {
+        let in_place = self.tmp.as_os_str().is_empty();
         if let Some(w) = self.writer.take() {
             let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
+            if in_place {
+                return Ok(());
+            }
             file.sync_all()?;
+        }
+        if in_place {
+            return Ok(());
         }
         std::fs::rename(&self.tmp, &self.path)?;
         if let Ok(dir) = File::open(folder(&self.path)) {
@@ -231,6 +277,61 @@ mod tests {
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .filter(|n| n.contains(".tmp"))
             .collect()
+    }
+
+    /// What a [`pipe_reader`] thread read, or a failure after 20 s (a
+    /// writer that replaced the pipe never reaches the reader).
+    #[cfg(unix)]
+    struct Read(std::sync::mpsc::Receiver<String>);
+
+    #[cfg(unix)]
+    impl Read {
+        fn join(self) -> Result<String, std::sync::mpsc::RecvTimeoutError> {
+            self.0.recv_timeout(std::time::Duration::from_secs(20))
+        }
+    }
+
+    /// A named pipe at `dir/name` (made with `mkfifo`) and a thread that
+    /// reads everything written to it.
+    #[cfg(unix)]
+    fn pipe_reader(dir: &Path, name: &str) -> (PathBuf, Read) {
+        let path = dir.join(name);
+        let made = std::process::Command::new("mkfifo")
+            .arg(&path)
+            .status()
+            .unwrap();
+        assert!(made.success(), "mkfifo failed");
+        let p = path.clone();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || tx.send(std::fs::read_to_string(p).unwrap()));
+        (path, Read(rx))
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_or_a_pipe_is_written_in_place_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = tempfile::tempdir().unwrap();
+        let is_pipe = |p: &Path| std::fs::metadata(p).unwrap().file_type().is_fifo();
+        let (path, reader) = pipe_reader(dir.path(), "out.json");
+        write(&path, b"{\"solved\": true}\n").unwrap();
+        assert_eq!(reader.join().unwrap(), "{\"solved\": true}\n");
+        assert!(is_pipe(&path));
+        let (path, reader) = pipe_reader(dir.path(), "plot.svg");
+        let n = write_with(&path, |tmp| -> anyhow::Result<u8> {
+            std::fs::write(tmp, b"<svg/>")?;
+            Ok(7)
+        })
+        .unwrap();
+        assert_eq!((n, reader.join().unwrap().as_str()), (7, "<svg/>"));
+        assert!(is_pipe(&path));
+        let (path, reader) = pipe_reader(dir.path(), "runs.csv");
+        let mut f = AtomicFile::create(&path).unwrap();
+        f.write_all(b"a,b\n").unwrap();
+        f.commit().unwrap();
+        assert_eq!(reader.join().unwrap(), "a,b\n");
+        assert!(is_pipe(&path));
+        assert!(leftovers(dir.path()).is_empty());
     }
 
     #[test]
