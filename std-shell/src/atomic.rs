@@ -203,13 +203,13 @@ impl AtomicFile {
 
     /// Flushes, syncs and renames the file into place.
     pub fn commit(mut self) -> io::Result<()> {
+        // Written in place (no temporary file): flushing is all there is.
         let in_place = self.tmp.as_os_str().is_empty();
         if let Some(w) = self.writer.take() {
             let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
-            if in_place {
-                return Ok(());
+            if !in_place {
+                file.sync_all()?;
             }
-            file.sync_all()?;
         }
         if in_place {
             return Ok(());
