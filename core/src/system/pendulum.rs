@@ -128,7 +128,7 @@
 //!   beyond `d0`: going forward while the rate starts and ends negative
 //!   means reversing twice), so its least value over the turns `k` is at
 //!   one of the candidates `Δ + 2πk` nearest `d0` on either side, which the
-//!   bound evaluates (three of them). Within a relative 10⁻⁴ of `d0`, where
+//!   bound evaluates (the two of them). Within a relative 10⁻⁴ of `d0`, where
 //!   rounding could misplace `d`, the bound is just `t0`.
 //!
 //! The bound is the larger of `0.99 · max_i min_k τ` (the factor covers
@@ -444,8 +444,17 @@ fn box_joint_time(
 }
 
 /// The least [`joint_time`] over the turns `d = delta + 2πk`: at one of the
-/// three candidates nearest the straight change's displacement; 0 when
-/// that is not finite. On [`Lanes`], branches as selects.
+/// two candidates nearest the straight change's displacement `d0`, the
+/// last below it and the first above it; 0 when that is not finite. On
+/// [`Lanes`], branches as selects.
+///
+/// `k = ⌊(d0 − delta) / 2π⌋` puts `lo = delta + 2πk` at or below `d0` and
+/// `lo + 2π` above it; when rounding makes `k` one too large, `lo` is the
+/// first candidate above `d0` and `lo − 2π` the last below. Any other turn
+/// lies 2π farther from `d0` on the same side, where `τ` is larger. (An
+/// earlier form took the least of `lo − 2π`, `lo` and `lo + 2π`; this one
+/// evaluates the same two that can win, and a test checks that it gives
+/// that form's bits.)
 #[inline(always)]
 fn joint_time_over_turns<V: Lanes>(delta: V, v0: V, v1: V, a: V, w: V) -> V {
     let c = V::splat;
@@ -453,12 +462,12 @@ fn joint_time_over_turns<V: Lanes>(delta: V, v0: V, v1: V, a: V, w: V) -> V {
     let d0 = c(0.5) * (v0 + v1) * (v1 - v0).abs() / a;
     let k = floor_lanes((d0 - delta) / tau);
     let lo = delta + k * tau;
+    let above = lo.gt(d0);
+    let below = V::select(above, lo - tau, lo);
+    let next = V::select(above, lo, lo + tau);
     let t = min_num(
-        min_num(
-            joint_time_lanes(lo, v0, v1, a, w),
-            joint_time_lanes(lo + tau, v0, v1, a, w),
-        ),
-        joint_time_lanes(lo - tau, v0, v1, a, w),
+        joint_time_lanes(below, v0, v1, a, w),
+        joint_time_lanes(next, v0, v1, a, w),
     );
     V::select(finite(k), V::select(finite(t), t, c(0.0)), c(0.0))
 }
@@ -1223,6 +1232,74 @@ mod tests {
         assert!((joint_time(-4.0, -w, -w, a, w) - 2.0).abs() < 1e-6);
         // Reversing at full speed to the same angle: decelerate, come back.
         assert!((joint_time(0.0, w, -w, a, w) - 2.0 * w / a).abs() < 1e-6);
+    }
+
+    /// The earlier form of [`joint_time_over_turns`]: the least of the
+    /// three candidates `lo − 2π`, `lo`, `lo + 2π`.
+    fn joint_time_over_three_turns(delta: f32, v0: f32, v1: f32, a: f32, w: f32) -> f32 {
+        let tau = 2.0 * PI;
+        let d0 = 0.5 * (v0 + v1) * (v1 - v0).abs() / a;
+        let k = floor_lanes((d0 - delta) / tau);
+        let lo = delta + k * tau;
+        let t = min_num(
+            min_num(
+                joint_time_lanes(lo, v0, v1, a, w),
+                joint_time_lanes(lo + tau, v0, v1, a, w),
+            ),
+            joint_time_lanes(lo - tau, v0, v1, a, w),
+        );
+        if finite(k) && finite(t) {
+            t
+        } else {
+            0.0
+        }
+    }
+
+    #[test]
+    fn two_turn_candidates_give_the_three_candidate_bits() {
+        // Random differences and rates (inside the rate box and far
+        // beyond it), the acceleration bounds of the shipped pendulums and
+        // of extreme ones, and displacements placed exactly on and next
+        // to the turn boundaries where the floor's rounding matters.
+        let mut rng = Rng::seed(0x7475_726e);
+        let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::INFINITY, f32::NAN];
+        let mut checked = 0u32;
+        for i in 0..2_000_000u32 {
+            let w = [8.0f32, 1.0, 30.0][(i % 3) as usize];
+            let a = [20.0f32, 3.0, 150.0, 0.5][(i % 4) as usize];
+            let span = [1.0f32, 1.5, 4.0][(i % 5 % 3) as usize] * w;
+            let v0 = rng.range(-span, span);
+            let v1 = rng.range(-span, span);
+            let d0 = 0.5 * (v0 + v1) * (v1 - v0).abs() / a;
+            let delta = match i % 7 {
+                // On a turn boundary of d0, and one ulp either side.
+                0 => {
+                    let k = rng.range(-3.0, 3.0) as i32 as f32;
+                    let x = d0 - k * 2.0 * PI;
+                    [
+                        x,
+                        f32::from_bits(x.to_bits() + 1),
+                        f32::from_bits(x.to_bits().wrapping_sub(1)),
+                    ][(i / 7 % 3) as usize]
+                }
+                1 if i % 1000 == 1 => specials[(i / 7 % 6) as usize],
+                _ => rng.range(-PI, PI),
+            };
+            let (v0, v1) = if i % 1000 == 2 {
+                (specials[(i / 11 % 6) as usize], v1)
+            } else {
+                (v0, v1)
+            };
+            let new = joint_time_over_turns(delta, v0, v1, a, w);
+            let old = joint_time_over_three_turns(delta, v0, v1, a, w);
+            assert_eq!(
+                new.to_bits(),
+                old.to_bits(),
+                "Δ {delta}, v0 {v0}, v1 {v1}, α {a}, w {w}: {new} vs {old}"
+            );
+            checked += 1;
+        }
+        assert_eq!(checked, 2_000_000);
     }
 
     #[test]
