@@ -42,7 +42,14 @@
 //! learned and exact selectors clamp their scores to this bound and prune
 //! by it, so a tighter bound scores fewer nodes: the RL term cut the nodes
 //! the exact selector scores per query on the maze at Ω = 0.5 from 80 to
-//! 12. [`System::time_lower_bound_box`] evaluates the heading-aware formula
+//! 12. Once those terms show the path is long enough for both turns
+//! (`both_turns_lanes`), the losses of both ends add up,
+//! `d + ρ(g(α) + g(β))`: for a far goal that is what the Dubins length
+//! is, up to the straight part's slight tilt. Learned AO-RRT on the open
+//! scene at Ω = 0.5 then runs 6 000 iterations in 9 % fewer instructions,
+//! the same tree; learned RRT on the maze in 7 % fewer (its tree changes a
+//! little: a prediction below the raised bound is clamped up to it).
+//! [`System::time_lower_bound_box`] evaluates the heading-aware formula
 //! at the smallest distance and angles over an index cell, and the
 //! backward relaxation's `ρ·β` plus the tangent from the target's nearer
 //! turning circle to the cell (`backward_tangent`): with that term the
@@ -357,7 +364,9 @@ impl System for DubinsCar {
     /// rectangle, the heading gap to the box's heading interval, and the
     /// angles between the headings and the directions from the rectangle
     /// to `b` (an arc spanned by the rectangle's corners, as `b` lies
-    /// outside it). [`heading_aware_length`] grows with each input, so this
+    /// outside it), then raised by both turns' losses (`both_turns_lanes`,
+    /// at the cell's bound so far), as the node bound is.
+    /// [`heading_aware_length`] and the raise grow with each input, so this
     /// never exceeds the bound of a pose in the box (whose bound is at least
     /// its heading-aware part); the angles lose `ANGLE_SLACK` and twice the
     /// arctangent approximation's error, and the result `2⁻¹⁸`, so that
@@ -422,6 +431,7 @@ pub(crate) fn box_time_lower_bound(
     let length = heading_aware_length(d, turn, alpha, beta, rho)
         .max(bearing_length(alpha, rho))
         .max(bearing_length(beta, rho) + backward_tangent(lo, hi, b, cos_sin_b, rho));
+    let length = both_turns_lanes(d, alpha, beta, rho, length);
     let t = length / speed_max * crate::index::BOX_SLACK;
     if t.is_nan() {
         0.0
@@ -500,7 +510,8 @@ const ANGLE_SLACK: f32 = 1e-4;
 /// with no critical point, increasing from −1/2 to −0.2 at `x = π`), so the
 /// bound grows with `x`. At `x = π` it is 3.135 against `g(π) = π`.
 /// Larger inputs are clamped to π.
-#[inline(always)]
+#[cfg_attr(target_arch = "x86_64", inline(always))]
+#[cfg_attr(not(target_arch = "x86_64"), inline(never))]
 fn turn_loss<V: Lanes>(x: V) -> V {
     let c = V::splat;
     let x = x.max(c(0.0)).min(c(PI));
@@ -556,8 +567,9 @@ fn heading_aware_lanes<V: Lanes>(d: V, turn: V, alpha: V, beta: V, rho: f32) -> 
 /// their [`Prepared`] cosines and sines (`[cos θ, sin θ, …]`):
 ///
 /// ```text
-/// L ≥ max( heading_aware_length(d, turn, α, β, ρ),
+/// K = max( heading_aware_length(d, turn, α, β, ρ),
 ///          pose_to_point(b in a's frame),  pose_to_point(a in b's reversed frame) )
+/// L ≥ K raised by both turns' losses once K allows them (`both_turns_lanes`)
 /// ```
 ///
 /// The first term is [`heading_aware_length`]. The other two are
@@ -853,7 +865,42 @@ fn length_lower_bound_lane<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V, r
     // which covers the band where `pose_to_point_lanes` answers 0.
     let bearings = bearing_length(alpha, rho).max(bearing_length(beta, rho));
     let l = heading.max(forward).max(backward).max(bearings);
+    let l = both_turns_lanes(d, alpha, beta, rho, l);
     V::select(l.is_nan(), c(0.0), l)
+}
+
+/// `known`, raised by what turning at both ends costs once `known` (a
+/// lower bound on `L`) says the path is long enough for it:
+///
+/// ```text
+/// L ≥ d + ρ·(g(α') + g(β')),   α' = min(α, K/(2ρ)),  β' = min(β, K/(2ρ)),
+/// L ≥ d + ρ·g(min(α, K/ρ)),     L ≥ d + ρ·g(min(β, K/ρ)),    K = known
+/// ```
+///
+/// less a relative 10⁻⁶, `g` through [`turn_loss`].
+///
+/// *Proof.* In the proof of [`heading_aware_length`] the ramps may start
+/// lower: the circular distance of `θ(s)` from the chord's direction is at
+/// least `α' − s/ρ` and `β' − (L − s)/ρ` for any `α' ≤ α`, `β' ≤ β`. When
+/// `L ≥ ρ(α' + β')` the two ramps do not overlap and
+/// `L ≥ d + ρ(g(α') + g(β'))`; with `α' + β' ≤ K/ρ ≤ L/ρ` that always
+/// holds. One ramp alone needs `L ≥ ρα'`, which `α' ≤ K/ρ` gives. ∎
+///
+/// For a far goal (`K ≥ d ≥ 2πρ`) this is the whole sum `d + ρ(g(α) +
+/// g(β))`, where [`heading_aware_length`] can only take the larger of the
+/// two turns (it must allow `L < ρ(α + β)`, which `K` rules out). Every
+/// term grows with each input, `known` included, so on an index cell, whose
+/// inputs are smaller, it stays below the bound of every pose inside.
+#[cfg_attr(target_arch = "x86_64", inline(always))]
+#[cfg_attr(not(target_arch = "x86_64"), inline(never))]
+fn both_turns_lanes<V: Lanes>(d: V, alpha: V, beta: V, rho: f32, known: V) -> V {
+    let c = V::splat;
+    let r = c(rho);
+    let half = known / c(2.0 * rho);
+    let whole = known / r;
+    let both = d + r * (turn_loss(alpha.min(half)) + turn_loss(beta.min(half)));
+    let one = d + r * turn_loss(alpha.min(whole)).max(turn_loss(beta.min(whole)));
+    known.max(both.max(one) * c(1.0 - 1e-6))
 }
 
 /// `ρ·ψ`, less a relative 10⁻⁶: a lower bound on [`pose_to_point_length`]'s
