@@ -46,9 +46,10 @@
 //! (`both_turns_lanes`), the losses of both ends add up,
 //! `d + ρ(g(α) + g(β))`: for a far goal that is what the Dubins length
 //! is, up to the straight part's slight tilt. Learned AO-RRT on the open
-//! scene at Ω = 0.5 then runs 6 000 iterations in 9 % fewer instructions,
-//! the same tree; learned RRT on the maze in 7 % fewer (its tree changes a
-//! little: a prediction below the raised bound is clamped up to it).
+//! scene at Ω = 0.5 then runs 6 000 iterations in 9.5 % fewer
+//! instructions, the same tree; learned RRT on the maze in 7.2 % fewer
+//! and the trailer's in 7.0 % fewer (their trees change a little: a
+//! prediction below the raised bound is clamped up to it).
 //! [`System::time_lower_bound_box`] evaluates the heading-aware formula
 //! at the smallest distance and angles over an index cell, and the
 //! backward relaxation's `ρ·β` plus the tangent from the target's nearer
@@ -428,10 +429,11 @@ pub(crate) fn box_time_lower_bound(
     };
     // `alpha` and `beta` never exceed a pose's bearings (as computed, less
     // their error): each is `ρ` times at most the relaxation it bounds.
-    let length = heading_aware_length(d, turn, alpha, beta, rho)
+    let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
+    let length = heading_aware_of(d, turn, alpha, beta, ga, gb, rho)
         .max(bearing_length(alpha, rho))
         .max(bearing_length(beta, rho) + backward_tangent(lo, hi, b, cos_sin_b, rho));
-    let length = both_turns_lanes(d, alpha, beta, rho, length);
+    let length = both_turns_lanes(d, ga, gb, rho, length);
     let t = length / speed_max * crate::index::BOX_SLACK;
     if t.is_nan() {
         0.0
@@ -554,8 +556,15 @@ pub fn heading_aware_length(d: f32, turn: f32, alpha: f32, beta: f32, rho: f32) 
 /// [`heading_aware_length`] on [`Lanes`].
 #[inline(always)]
 fn heading_aware_lanes<V: Lanes>(d: V, turn: V, alpha: V, beta: V, rho: f32) -> V {
-    let rho = V::splat(rho);
     let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
+    heading_aware_of(d, turn, alpha, beta, ga, gb, rho)
+}
+
+/// [`heading_aware_lanes`] with the turn losses `ga = turn_loss(α)` and
+/// `gb = turn_loss(β)` given (the same bits).
+#[inline(always)]
+fn heading_aware_of<V: Lanes>(d: V, turn: V, alpha: V, beta: V, ga: V, gb: V, rho: f32) -> V {
+    let rho = V::splat(rho);
     let start = (rho * alpha).min(d + rho * ga);
     let end = (rho * beta).min(d + rho * gb);
     let both = (rho * (alpha + beta)).min(d + rho * (ga + gb));
@@ -858,49 +867,48 @@ fn length_lower_bound_lane<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V, r
     let alpha = (atan2_lanes(ay, ax) - eps).max(c(0.0));
     let beta = (atan2_lanes(by, bx) - eps).max(c(0.0));
     // With d = 0 the angles are 0 and the bound is max(0, ρ·turn).
-    let heading = heading_aware_lanes(d, turn, alpha, beta, rho);
+    let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
+    let heading = heading_aware_of(d, turn, alpha, beta, ga, gb, rho);
     let forward = pose_to_point_lanes(ax, ay, rho);
     let backward = pose_to_point_lanes(bx, by, rho);
     // Each relaxation is at least ρ times its bearing (`bearing_length`),
     // which covers the band where `pose_to_point_lanes` answers 0.
     let bearings = bearing_length(alpha, rho).max(bearing_length(beta, rho));
     let l = heading.max(forward).max(backward).max(bearings);
-    let l = both_turns_lanes(d, alpha, beta, rho, l);
+    let l = both_turns_lanes(d, ga, gb, rho, l);
     V::select(l.is_nan(), c(0.0), l)
 }
 
 /// `known`, raised by what turning at both ends costs once `known` (a
-/// lower bound on `L`) says the path is long enough for it:
+/// lower bound on `L`) says the path is long enough for it, from the turn
+/// losses `ga = turn_loss(α)`, `gb = turn_loss(β)`:
 ///
 /// ```text
-/// L ≥ d + ρ·(g(α') + g(β')),   α' = min(α, K/(2ρ)),  β' = min(β, K/(2ρ)),
-/// L ≥ d + ρ·g(min(α, K/ρ)),     L ≥ d + ρ·g(min(β, K/ρ)),    K = known
+/// L ≥ d + ρ·(g(α') + g(β')),   α' = min(α, K/(2ρ)),  β' = min(β, K/(2ρ)),  K = known
 /// ```
 ///
-/// less a relative 10⁻⁶, `g` through [`turn_loss`].
+/// less a relative 10⁻⁶, `g(α')` taken as `min(ga, turn_loss(K/(2ρ)))`
+/// (`g` grows, and [`turn_loss`] is below it).
 ///
 /// *Proof.* In the proof of [`heading_aware_length`] the ramps may start
 /// lower: the circular distance of `θ(s)` from the chord's direction is at
 /// least `α' − s/ρ` and `β' − (L − s)/ρ` for any `α' ≤ α`, `β' ≤ β`. When
 /// `L ≥ ρ(α' + β')` the two ramps do not overlap and
 /// `L ≥ d + ρ(g(α') + g(β'))`; with `α' + β' ≤ K/ρ ≤ L/ρ` that always
-/// holds. One ramp alone needs `L ≥ ρα'`, which `α' ≤ K/ρ` gives. ∎
+/// holds. ∎
 ///
 /// For a far goal (`K ≥ d ≥ 2πρ`) this is the whole sum `d + ρ(g(α) +
 /// g(β))`, where [`heading_aware_length`] can only take the larger of the
-/// two turns (it must allow `L < ρ(α + β)`, which `K` rules out). Every
-/// term grows with each input, `known` included, so on an index cell, whose
-/// inputs are smaller, it stays below the bound of every pose inside.
+/// two turns (it must allow `L < ρ(α + β)`, which `K` rules out). It grows
+/// with each input, `known` included, so on an index cell, whose inputs
+/// are smaller, it stays below the bound of every pose inside.
 #[cfg_attr(target_arch = "x86_64", inline(always))]
 #[cfg_attr(not(target_arch = "x86_64"), inline(never))]
-fn both_turns_lanes<V: Lanes>(d: V, alpha: V, beta: V, rho: f32, known: V) -> V {
+fn both_turns_lanes<V: Lanes>(d: V, ga: V, gb: V, rho: f32, known: V) -> V {
     let c = V::splat;
-    let r = c(rho);
-    let half = known / c(2.0 * rho);
-    let whole = known / r;
-    let both = d + r * (turn_loss(alpha.min(half)) + turn_loss(beta.min(half)));
-    let one = d + r * turn_loss(alpha.min(whole)).max(turn_loss(beta.min(whole)));
-    known.max(both.max(one) * c(1.0 - 1e-6))
+    let cap = turn_loss(known / c(2.0 * rho));
+    let both = d + c(rho) * (ga.min(cap) + gb.min(cap));
+    known.max(both * c(1.0 - 1e-6))
 }
 
 /// `ρ·ψ`, less a relative 10⁻⁶: a lower bound on [`pose_to_point_length`]'s
