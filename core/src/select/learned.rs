@@ -51,12 +51,20 @@ pub struct LearnedScorer<'w> {
     pub batch: usize,
 }
 
-/// Default candidates per batch of the learned scorer in a bounded search:
-/// one group of the network's four-sample kernel
-/// ([`Mlp::predict_batch`] evaluates four candidates at once). Larger
-/// batches evaluate candidates that a tighter bound would have pruned;
-/// the selection benchmark measures the trade-off.
-pub const LEARNED_BATCH: usize = 4;
+/// Default candidates per first batch of the learned scorer in a bounded
+/// search. On x86-64, where the batches grow ([`LEARNED_BATCH_GROWS`]),
+/// 2: the first score then comes after two candidates and prunes the
+/// search sooner, and the batches after it (4, 8, …) fill the kernels.
+/// Callgrind, the same trees (seed 1, 6 000 iterations at Ω = 0.5), 2
+/// against 4: learned RRT on the maze −1.7 %, the pocket −3.5 %, SST on
+/// the forest −4.9 %, AO-RRT on the open scene −1.2 %, the pendulum's SST
+/// −0.9 %, its RRT and the trailer's ±0.2 %; 1 (no growth) costs 6–44 %
+/// more except on the forest's SST. Elsewhere 4, one group of the
+/// network's four-sample kernel ([`Mlp::predict_batch`] evaluates four
+/// candidates at once), which costs as much for fewer. Larger batches
+/// evaluate candidates that a tighter bound would have pruned; the
+/// selection benchmark measures the trade-off.
+pub const LEARNED_BATCH: usize = if cfg!(target_arch = "x86_64") { 2 } else { 4 };
 
 /// Whether the learned scorer's batches grow in a bounded search
 /// ([`TransitionScorer::batch_grows`]): on x86-64, whose SIMD kernels
