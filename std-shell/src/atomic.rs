@@ -107,10 +107,8 @@ impl Drop for Guard {
     }
 }
 
-/// Flushes the temporary file to disk, renames it over `path` and syncs
-/// the folder.
-fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
-    File::open(tmp)?.sync_all()?;
+/// Renames the (synced) temporary file over `path` and syncs the folder.
+fn rename_into_place(tmp: &Path, path: &Path) -> io::Result<()> {
     std::fs::rename(tmp, path)?;
     // A folder cannot be opened for syncing on every platform; the rename
     // is done either way.
@@ -118,6 +116,13 @@ fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
         let _ = dir.sync_all();
     }
     Ok(())
+}
+
+/// Flushes the temporary file to disk, renames it over `path` and syncs
+/// the folder.
+fn commit(tmp: &Path, path: &Path) -> io::Result<()> {
+    File::open(tmp)?.sync_all()?;
+    rename_into_place(tmp, path)
 }
 
 /// Replaces `path` with `bytes`, atomically (see the module docs).
@@ -135,11 +140,8 @@ pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> io::Result<()> {
         f.write_all(bytes.as_ref())?;
         f.sync_all()?;
     }
-    std::fs::rename(&tmp, path)?;
+    rename_into_place(&tmp, path)?;
     guard.armed = false;
-    if let Ok(dir) = File::open(folder(path)) {
-        let _ = dir.sync_all();
-    }
     Ok(())
 }
 
@@ -176,7 +178,9 @@ pub fn write_with<T>(
 #[derive(Debug)]
 pub struct AtomicFile {
     writer: Option<io::BufWriter<File>>,
-    tmp: PathBuf,
+    /// The temporary file, while there is one to rename or remove (`None`
+    /// when `path` is written in place or the file was committed).
+    tmp: Option<PathBuf>,
     path: PathBuf,
 }
 
@@ -184,11 +188,11 @@ impl AtomicFile {
     /// Starts writing `path` (nothing changes there until the commit).
     pub fn create(path: &Path) -> io::Result<AtomicFile> {
         if is_special(path) {
-            // Written in place: no temporary file (an empty `tmp`), and
-            // the commit only flushes.
+            // Written in place: no temporary file, and the commit only
+            // flushes.
             return Ok(AtomicFile {
                 writer: Some(io::BufWriter::new(open_in_place(path)?)),
-                tmp: PathBuf::new(),
+                tmp: None,
                 path: path.to_path_buf(),
             });
         }
@@ -196,30 +200,27 @@ impl AtomicFile {
         let file = File::create(&tmp)?;
         Ok(AtomicFile {
             writer: Some(io::BufWriter::new(file)),
-            tmp,
+            tmp: Some(tmp),
             path: path.to_path_buf(),
         })
     }
 
     /// Flushes, syncs and renames the file into place.
     pub fn commit(mut self) -> io::Result<()> {
+        let file = match self.writer.take() {
+            Some(w) => Some(w.into_inner().map_err(io::IntoInnerError::into_error)?),
+            None => None,
+        };
         // Written in place (no temporary file): flushing is all there is.
-        let in_place = self.tmp.as_os_str().is_empty();
-        if let Some(w) = self.writer.take() {
-            let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
-            if !in_place {
-                file.sync_all()?;
-            }
-        }
-        if in_place {
+        let Some(tmp) = self.tmp.as_deref() else {
             return Ok(());
+        };
+        if let Some(file) = file {
+            file.sync_all()?;
         }
-        std::fs::rename(&self.tmp, &self.path)?;
-        if let Ok(dir) = File::open(folder(&self.path)) {
-            let _ = dir.sync_all();
-        }
+        rename_into_place(tmp, &self.path)?;
         // Renamed: nothing left for `drop` to remove.
-        self.tmp = PathBuf::new();
+        self.tmp = None;
         Ok(())
     }
 
@@ -242,9 +243,9 @@ impl Write for AtomicFile {
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
-        if !self.tmp.as_os_str().is_empty() {
+        if let Some(tmp) = self.tmp.take() {
             self.writer = None;
-            let _ = std::fs::remove_file(&self.tmp);
+            let _ = std::fs::remove_file(tmp);
         }
     }
 }
