@@ -193,11 +193,10 @@ pub(crate) fn wide_lanes() -> bool {
 mod wide {
     use super::{Lanes, Packed};
     use core::arch::x86_64::{
-        __m256, _mm256_add_ps, _mm256_and_ps, _mm256_andnot_ps, _mm256_castsi256_ps, _mm256_cmp_ps,
+        __m256, _mm256_add_ps, _mm256_and_ps, _mm256_blendv_ps, _mm256_castsi256_ps, _mm256_cmp_ps,
         _mm256_div_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps,
-        _mm256_mul_ps, _mm256_or_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_sqrt_ps,
-        _mm256_storeu_ps, _mm256_sub_ps, _mm256_xor_ps, _CMP_EQ_OQ, _CMP_GE_OS, _CMP_GT_OS,
-        _CMP_LT_OS, _CMP_UNORD_Q,
+        _mm256_mul_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_sqrt_ps, _mm256_storeu_ps,
+        _mm256_sub_ps, _mm256_xor_ps, _CMP_EQ_OQ, _CMP_GE_OS, _CMP_GT_OS, _CMP_LT_OS, _CMP_UNORD_Q,
     };
     use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -294,9 +293,13 @@ mod wide {
         fn is_nan(self) -> __m256 {
             unsafe { _mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0) }
         }
+        /// One `vblendvps`, which takes each lane by its mask's sign bit:
+        /// every mask comes from a comparison (all bits of a lane set or
+        /// clear), so this is the SSE form's and/andnot/or bit for bit,
+        /// in one instruction instead of three.
         #[inline(always)]
         fn select(m: __m256, a: Self, b: Self) -> Self {
-            F32x8(unsafe { _mm256_or_ps(_mm256_and_ps(m, a.0), _mm256_andnot_ps(m, b.0)) })
+            F32x8(unsafe { _mm256_blendv_ps(b.0, a.0, m) })
         }
         #[inline(always)]
         fn any(m: __m256) -> bool {
