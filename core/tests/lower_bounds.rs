@@ -173,6 +173,57 @@ fn box_bounds_never_exceed_the_bound_of_a_point_in_the_box() {
     eprintln!("trailer: mean box/point bound {r:.3}");
 }
 
+#[test]
+fn paired_cell_bounds_equal_single_ones_bit_for_bit() {
+    // Two index cells bounded together (lanes of one register on x86-64)
+    // give the bits of two single calls: random cells of every size and
+    // heading width, targets inside and outside them, cells that touch
+    // the target, headings at ±π, huge and non-finite coordinates, on the
+    // car and the trailer (whose tractor term is the car's).
+    let mut rng = Rng::seed(41);
+    let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::MAX, f32::INFINITY, f32::NAN];
+    let pi = core::f32::consts::PI;
+    for &turn_rate in &[0.5f32, 1.38, pi] {
+        let car = DubinsCar::new(DubinsParams {
+            turn_rate,
+            ..DubinsParams::default()
+        })
+        .unwrap();
+        for round in 0..40_000 {
+            let span = [0.05f32, 1.0, 4.0, 30.0][round % 4];
+            let spans = [span, span, 0.0];
+            let (mut lo0, mut hi0, p0) = box_and_point(&mut rng, &spans, car.angular());
+            let (lo1, hi1, _) = box_and_point(&mut rng, &spans, car.angular());
+            let mut target = match round % 6 {
+                // Inside the first cell, or on its edge.
+                0 => p0,
+                1 => [lo0[0], hi0[1], [lo0[2], hi0[2], -pi][rng.below(3) as usize]],
+                _ => box_and_point(&mut rng, &spans, car.angular()).2,
+            };
+            if round % 97 == 0 {
+                let v = specials[rng.below(7) as usize];
+                match rng.below(3) {
+                    0 => lo0[rng.below(3) as usize] = v,
+                    1 => hi0[rng.below(3) as usize] = v,
+                    _ => target[rng.below(3) as usize] = v,
+                }
+            }
+            let pt = car.prepare(&target);
+            let pair =
+                car.time_lower_bound_box_pair_prepared([&lo0, &lo1], [&hi0, &hi1], &target, &pt);
+            let single = [
+                car.time_lower_bound_box_prepared(&lo0, &hi0, &target, &pt),
+                car.time_lower_bound_box_prepared(&lo1, &hi1, &target, &pt),
+            ];
+            assert_eq!(
+                pair.map(f32::to_bits),
+                single.map(f32::to_bits),
+                "Ω = {turn_rate}: cells {lo0:?}..{hi0:?} and {lo1:?}..{hi1:?}, target {target:?}"
+            );
+        }
+    }
+}
+
 /// The batched bounds of `from` to `to` equal the single ones bit for
 /// bit, prepared and not.
 fn check_batched_bounds<S: System>(sys: &S, from: &[S::State], to: &S::State)

@@ -52,6 +52,24 @@ pub trait Visitor<X> {
     /// and whose key ([`super::PointSource::key`]) is at least `key_lo`.
     fn box_bound(&mut self, lo: &X, hi: &X, key_lo: f32) -> f32;
 
+    /// [`Visitor::box_bound`] of two cells (the two children of a node):
+    /// the same values as two calls, which the default makes. The search
+    /// calls it only for visitors that [`pair`](Visitor::pairs_boxes)
+    /// their cells.
+    fn box_bounds(&mut self, lo: [&X; 2], hi: [&X; 2], key_lo: [f32; 2]) -> [f32; 2] {
+        [
+            self.box_bound(lo[0], hi[0], key_lo[0]),
+            self.box_bound(lo[1], hi[1], key_lo[1]),
+        ]
+    }
+
+    /// Whether the search should bound a node's two children with one
+    /// [`Visitor::box_bounds`] call (else one [`Visitor::box_bound`] each,
+    /// cheaper for cheap bounds). The default is `false`.
+    fn pairs_boxes(&self) -> bool {
+        false
+    }
+
     /// The lower bound of point `id`, or `None` to skip it (a filter).
     fn point_bound(&mut self, id: u32) -> Option<f32>;
 
@@ -215,6 +233,7 @@ impl<X: Vector> KdIndex<'_, X> {
         // single entries visit fewer points out of order.
         let point_room = self.heap.len().saturating_sub(self.live_nodes as usize);
         let batches = visitor.batches_points();
+        let pairs = visitor.pairs_boxes();
         let use_runs = batches && point_room >= RUN_ROOM_MIN;
         let (queue, run_items) = if use_runs {
             let split = (self.live_nodes as usize).min(self.heap.len());
@@ -360,11 +379,31 @@ impl<X: Vector> KdIndex<'_, X> {
             } else if node.is_inner() {
                 let c = node.child as usize;
                 let mut kids = [None, None];
-                for (slot, k) in kids.iter_mut().zip([c, c + 1]) {
-                    if let Some(child) = nodes.get(k).filter(|n| n.count() > 0) {
-                        let lb = sane(visitor.box_bound(child.lo(), child.hi(), child.key_lo()));
-                        if lb <= bound {
-                            *slot = Some(HeapItem::new(lb, k as u32));
+                let live = |k: usize| nodes.get(k).filter(|n| n.count() > 0);
+                match (live(c), live(c + 1)) {
+                    // Both children bounded together (the same values).
+                    (Some(a), Some(b)) if pairs => {
+                        let lbs = visitor.box_bounds(
+                            [a.lo(), b.lo()],
+                            [a.hi(), b.hi()],
+                            [a.key_lo(), b.key_lo()],
+                        );
+                        for ((slot, k), lb) in kids.iter_mut().zip([c, c + 1]).zip(lbs) {
+                            let lb = sane(lb);
+                            if lb <= bound {
+                                *slot = Some(HeapItem::new(lb, k as u32));
+                            }
+                        }
+                    }
+                    _ => {
+                        for (slot, k) in kids.iter_mut().zip([c, c + 1]) {
+                            if let Some(child) = nodes.get(k).filter(|n| n.count() > 0) {
+                                let lb =
+                                    sane(visitor.box_bound(child.lo(), child.hi(), child.key_lo()));
+                                if lb <= bound {
+                                    *slot = Some(HeapItem::new(lb, k as u32));
+                                }
+                            }
                         }
                     }
                 }

@@ -205,6 +205,16 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         car.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
     }
 
+    fn lower_bound_box_pair_prepared(
+        &self,
+        car: &DubinsCar,
+        lo: [&[f32; 3]; 2],
+        hi: [&[f32; 3]; 2],
+        to: &PreparedState<[f32; 3]>,
+    ) -> [f32; 2] {
+        car.time_lower_bound_box_pair_prepared(lo, hi, &to.state, &to.prepared)
+    }
+
     fn batch_hint(&self) -> usize {
         self.batch
     }

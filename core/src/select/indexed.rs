@@ -574,6 +574,32 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         }
     }
 
+    /// [`Visitor::box_bound`] of two cells, the scorer's cell bounds of
+    /// both in one call when it prepares states (the same values).
+    #[inline]
+    fn box_bounds(
+        &mut self,
+        lo: [&S::State; 2],
+        hi: [&S::State; 2],
+        cost_lo: [f32; 2],
+    ) -> [f32; 2] {
+        if !PREP {
+            return [0, 1].map(|k| self.box_bound(lo[k], hi[k], cost_lo[k]));
+        }
+        let scores = self
+            .scorer
+            .lower_bound_box_pair_prepared(self.system, lo, hi, &self.target);
+        [0, 1].map(|k| {
+            if COST && cost_lo[k] >= self.query.cost_below {
+                f32::INFINITY
+            } else if COST {
+                self.choice.value_bound(scores[k], cost_lo[k])
+            } else {
+                scores[k]
+            }
+        })
+    }
+
     /// [`Visitor::point_bound`] of a leaf's points, with one call of
     /// [`TransitionScorer::lower_bounds_prepared`] for those that pass the
     /// query's filters.
@@ -581,6 +607,13 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
     /// others (the Euclidean baseline) one at a time.
     fn batches_points(&self) -> bool {
         PREP
+    }
+
+    /// Scorers that prepare states bound a node's two children together
+    /// on x86-64, where the car's cell bound runs them in two lanes; on
+    /// other targets a pair would be two calls anyway.
+    fn pairs_boxes(&self) -> bool {
+        PREP && cfg!(target_arch = "x86_64")
     }
 
     fn point_bounds(&mut self, ids: &[u32], out: &mut [Option<f32>]) {

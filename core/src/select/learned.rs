@@ -275,6 +275,16 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
     ) -> f32 {
         system.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
     }
+
+    fn lower_bound_box_pair_prepared(
+        &self,
+        system: &S,
+        lo: [&S::State; 2],
+        hi: [&S::State; 2],
+        to: &PreparedState<S::State>,
+    ) -> [f32; 2] {
+        system.time_lower_bound_box_pair_prepared(lo, hi, &to.state, &to.prepared)
+    }
 }
 
 #[cfg(all(test, feature = "embedded-weights"))]

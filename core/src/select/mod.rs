@@ -244,6 +244,19 @@ pub trait TransitionScorer<S: System> {
         self.lower_bound_box(system, lo, hi, &to.state)
     }
 
+    /// [`TransitionScorer::lower_bound_box_prepared`] of two cells at once
+    /// (the two children of an index node): the same bits as two calls,
+    /// which the default makes.
+    fn lower_bound_box_pair_prepared(
+        &self,
+        system: &S,
+        lo: [&S::State; 2],
+        hi: [&S::State; 2],
+        to: &PreparedState<S::State>,
+    ) -> [f32; 2] {
+        [0, 1].map(|k| self.lower_bound_box_prepared(system, lo[k], hi[k], to))
+    }
+
     /// How many candidates the bounded search should collect before calling
     /// [`TransitionScorer::score_batch`]. Larger batches amortise a
     /// network's per-call cost; smaller ones let the bound tighten sooner so

@@ -390,6 +390,20 @@ impl System for DubinsCar {
         let p = &self.params;
         box_time_lower_bound(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
     }
+
+    /// Two cells in the lanes of one register on x86-64
+    /// ([`box_time_lower_bound_pair`]), the same bits as two calls.
+    #[cfg(target_arch = "x86_64")]
+    fn time_lower_bound_box_pair_prepared(
+        &self,
+        lo: [&[f32; 3]; 2],
+        hi: [&[f32; 3]; 2],
+        b: &[f32; 3],
+        pb: &Prepared,
+    ) -> [f32; 2] {
+        let p = &self.params;
+        box_time_lower_bound_pair(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
+    }
 }
 
 /// [`System::time_lower_bound_box`] of a car with turn rate `turn_rate`
@@ -440,6 +454,115 @@ pub(crate) fn box_time_lower_bound(
     } else {
         t
     }
+}
+
+/// [`box_time_lower_bound`] of two cells at once, their arithmetic in two
+/// lanes of one [`F32x4`] (on x86-64, SSE2): the same bits as two calls
+/// (`core/tests/lower_bounds.rs` checks them on random and degenerate
+/// cells), in about the time of one, as most of a cell bound is a chain of
+/// dependent square roots, divisions and polynomials that one cell alone
+/// leaves the vector units idle in. The rectangle's direction arc is
+/// computed per cell as in [`box_time_lower_bound`]; cells or targets with
+/// a non-finite coordinate or a heading outside `[−π, π]` take the
+/// one-cell path.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn box_time_lower_bound_pair(
+    lo: [&[f32; 3]; 2],
+    hi: [&[f32; 3]; 2],
+    b: &[f32; 3],
+    cos_sin_b: [f32; 2],
+    turn_rate: f32,
+    speed_max: f32,
+) -> [f32; 2] {
+    // Finite coordinates and canonical headings (what the index holds):
+    // `wrap_lanes` needs the angle differences within (−3π, 3π).
+    let usual = |x: &[f32; 3]| x[0].is_finite() && x[1].is_finite() && x[2].abs() <= PI;
+    let all_usual = usual(lo[0]) && usual(lo[1]) && usual(hi[0]) && usual(hi[1]) && usual(b);
+    if !(all_usual && cos_sin_b.iter().all(|v| v.is_finite())) {
+        let one = |k: usize| box_time_lower_bound(lo[k], hi[k], b, cos_sin_b, turn_rate, speed_max);
+        return [one(0), one(1)];
+    }
+    type V = F32x4;
+    let c = V::splat;
+    let lane = |f: &dyn Fn(usize) -> f32| V::from_array([f(0), f(1), f(1), f(1)]);
+    // Per cell: the gap to the rectangle and, where `b` lies outside it,
+    // the arc of directions from it to `b`.
+    let gaps = [0, 1].map(|k| rectangle_gap(lo[k], hi[k], b[0], b[1]));
+    let arcs = [0, 1].map(|k| {
+        let (dx, dy) = gaps[k];
+        if dx > 0.0 || dy > 0.0 {
+            let (mid, half) = direction_arc(lo[k], hi[k], b);
+            (mid, half, 1.0)
+        } else {
+            (0.0, 0.0, 0.0)
+        }
+    });
+    let (dx, dy) = (lane(&|k| gaps[k].0), lane(&|k| gaps[k].1));
+    let d = (dx * dx + dy * dy).sqrt();
+    let rho = 1.0 / turn_rate;
+    let (lo2, hi2) = (lane(&|k| lo[k][2]), lane(&|k| hi[k][2]));
+    let (h_mid, h_half) = (c(0.5) * (lo2 + hi2), c(0.5) * (hi2 - lo2));
+    let slack = |x: V| (x - c(ANGLE_SLACK)).max(c(0.0));
+    let eps2 = c(2.0 * ATAN2_APPROX_ERROR);
+    let b2 = c(b[2]);
+    let turn = slack(wrap_lanes(b2 - h_mid).abs() - h_half - eps2);
+    let (p_mid, p_half) = (lane(&|k| arcs[k].0), lane(&|k| arcs[k].1));
+    let outside = lane(&|k| arcs[k].2).gt(c(0.0));
+    let margin = p_half + eps2;
+    let gap = |a: V, half: V| slack(wrap_lanes(a - p_mid).abs() - half - margin);
+    let alpha = V::select(outside, gap(h_mid, h_half), c(0.0));
+    let beta = V::select(outside, gap(b2, c(0.0)), c(0.0));
+    let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
+    let tangent = backward_tangent_lanes(lo, hi, b, cos_sin_b, rho);
+    let length = heading_aware_of(d, turn, alpha, beta, ga, gb, rho)
+        .max(bearing_length(alpha, rho))
+        .max(bearing_length(beta, rho) + tangent);
+    let length = both_turns_lanes(d, ga, gb, rho, length);
+    let t = length / c(speed_max) * c(crate::index::BOX_SLACK);
+    let t = V::select(t.is_nan(), c(0.0), t).to_array();
+    [t[0], t[1]]
+}
+
+/// [`wrap_angle`](crate::math::wrap_angle) on lanes for angles in
+/// `(−3π, 3π)` (differences of a canonical angle and an arc's centre):
+/// the same bits, as one turn added or taken away is exact there
+/// (Sterbenz) and `wrap_angle` takes exactly one.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn wrap_lanes<V: Lanes>(a: V) -> V {
+    let (pi, tau) = (V::splat(PI), V::splat(crate::math::TAU));
+    V::select(a.ge(pi), a - tau, V::select(a.lt(-pi), a + tau, a))
+}
+
+/// [`backward_tangent`] of the two cells of [`box_time_lower_bound_pair`],
+/// in lanes: the same bits.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn backward_tangent_lanes(
+    lo: [&[f32; 3]; 2],
+    hi: [&[f32; 3]; 2],
+    b: &[f32; 3],
+    cos_sin_b: [f32; 2],
+    rho: f32,
+) -> F32x4 {
+    type V = F32x4;
+    let c = V::splat;
+    let lane = |f: &dyn Fn(usize) -> f32| V::from_array([f(0), f(1), f(1), f(1)]);
+    let (lo0, lo1) = (lane(&|k| lo[k][0]), lane(&|k| lo[k][1]));
+    let (hi0, hi1) = (lane(&|k| hi[k][0]), lane(&|k| hi[k][1]));
+    let [cb, sb] = cos_sin_b;
+    let dist = |x: f32, y: f32| {
+        let (x, y) = (c(x), c(y));
+        let gx = (lo0 - x).max(x - hi0).max(c(0.0));
+        let gy = (lo1 - y).max(y - hi1).max(c(0.0));
+        (gx * gx + gy * gy).sqrt()
+    };
+    let left = dist(b[0] - rho * sb, b[1] + rho * cb);
+    let right = dist(b[0] + rho * sb, b[1] - rho * cb);
+    let near = left.min(right) * c(1.0 - 1e-5) - c(1e-5 * rho);
+    let t2 = near * near - c(rho * rho);
+    let t = t2.sqrt() * c(1.0 - 1e-5);
+    V::select(near.gt(c(rho)), V::select(t2.gt(c(0.0)), t, c(0.0)), c(0.0))
 }
 
 /// The backward relaxation's tangent over a cell: a lower bound on
@@ -1068,6 +1191,19 @@ fn turn_lower<V: Lanes>(raw: V) -> V {
     )
 }
 
+/// `x` moved into `[lo, hi]`: [`f32::clamp`]'s bits, without its panic on
+/// a NaN or inverted range (a cell built from a non-finite state), where
+/// it answers whatever the comparisons give.
+#[inline(always)]
+fn into_range(x: f32, lo: f32, hi: f32) -> f32 {
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
 /// The arc of directions from points of the rectangle `[lo, hi]` (first
 /// two coordinates) to `b`, which lies outside it, as `(centre,
 /// half-width)`, widened by [`ANGLE_SLACK`] and by the error of the
@@ -1076,8 +1212,8 @@ fn turn_lower<V: Lanes>(raw: V) -> V {
 /// those from its corners.
 fn direction_arc(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> (f32, f32) {
     // Reference: the direction from the rectangle's nearest point.
-    let rx = b[0] - b[0].clamp(lo[0], hi[0]);
-    let ry = b[1] - b[1].clamp(lo[1], hi[1]);
+    let rx = b[0] - into_range(b[0], lo[0], hi[0]);
+    let ry = b[1] - into_range(b[1], lo[1], hi[1]);
     let reference = atan2_approx(ry, rx);
     // The corners' directions relative to it, all four in one arctangent
     // of (cross, dot) with the reference vector: within (−π, π) as the

@@ -247,6 +247,20 @@ pub trait System {
         let _ = pb;
         self.time_lower_bound_box(lo, hi, b)
     }
+
+    /// [`System::time_lower_bound_box_prepared`] of two cells (the two
+    /// children of an index node) at once: the same bits as two calls,
+    /// which the default makes. Systems whose cell bound runs faster on
+    /// two lanes together override it.
+    fn time_lower_bound_box_pair_prepared(
+        &self,
+        lo: [&Self::State; 2],
+        hi: [&Self::State; 2],
+        b: &Self::State,
+        pb: &Prepared,
+    ) -> [f32; 2] {
+        [0, 1].map(|k| self.time_lower_bound_box_prepared(lo[k], hi[k], b, pb))
+    }
 }
 
 /// A lower bound on `|t − a|` for every `a` in `[lo, hi]` (0 inside),
