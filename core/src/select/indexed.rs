@@ -584,20 +584,25 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         cost_lo: [f32; 2],
     ) -> [f32; 2] {
         if !PREP {
-            return [0, 1].map(|k| self.box_bound(lo[k], hi[k], cost_lo[k]));
+            return [
+                self.box_bound(lo[0], hi[0], cost_lo[0]),
+                self.box_bound(lo[1], hi[1], cost_lo[1]),
+            ];
         }
         let scores = self
             .scorer
             .lower_bound_box_pair_prepared(self.system, lo, hi, &self.target);
-        [0, 1].map(|k| {
-            if COST && cost_lo[k] >= self.query.cost_below {
+        if !COST {
+            return scores;
+        }
+        let value = |score: f32, cost_lo: f32| {
+            if cost_lo >= self.query.cost_below {
                 f32::INFINITY
-            } else if COST {
-                self.choice.value_bound(scores[k], cost_lo[k])
             } else {
-                scores[k]
+                self.choice.value_bound(score, cost_lo)
             }
-        })
+        };
+        [value(scores[0], cost_lo[0]), value(scores[1], cost_lo[1])]
     }
 
     /// [`Visitor::point_bound`] of a leaf's points, with one call of

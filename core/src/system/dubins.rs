@@ -484,30 +484,34 @@ pub(crate) fn box_time_lower_bound_pair(
     }
     type V = F32x4;
     let c = V::splat;
-    let lane = |f: &dyn Fn(usize) -> f32| V::from_array([f(0), f(1), f(1), f(1)]);
     // Per cell: the gap to the rectangle and, where `b` lies outside it,
     // the arc of directions from it to `b`.
-    let gaps = [0, 1].map(|k| rectangle_gap(lo[k], hi[k], b[0], b[1]));
-    let arcs = [0, 1].map(|k| {
+    let gaps = [
+        rectangle_gap(lo[0], hi[0], b[0], b[1]),
+        rectangle_gap(lo[1], hi[1], b[0], b[1]),
+    ];
+    // Both arcs are computed (an unused one costs nothing but lanes).
+    let both = direction_arcs(lo, hi, b);
+    let arc = |k: usize| {
         let (dx, dy) = gaps[k];
         if dx > 0.0 || dy > 0.0 {
-            let (mid, half) = direction_arc(lo[k], hi[k], b);
-            (mid, half, 1.0)
+            (both[k].0, both[k].1, 1.0)
         } else {
             (0.0, 0.0, 0.0)
         }
-    });
-    let (dx, dy) = (lane(&|k| gaps[k].0), lane(&|k| gaps[k].1));
+    };
+    let arcs = [arc(0), arc(1)];
+    let (dx, dy) = (two(gaps[0].0, gaps[1].0), two(gaps[0].1, gaps[1].1));
     let d = (dx * dx + dy * dy).sqrt();
     let rho = 1.0 / turn_rate;
-    let (lo2, hi2) = (lane(&|k| lo[k][2]), lane(&|k| hi[k][2]));
+    let (lo2, hi2) = (two(lo[0][2], lo[1][2]), two(hi[0][2], hi[1][2]));
     let (h_mid, h_half) = (c(0.5) * (lo2 + hi2), c(0.5) * (hi2 - lo2));
     let slack = |x: V| (x - c(ANGLE_SLACK)).max(c(0.0));
     let eps2 = c(2.0 * ATAN2_APPROX_ERROR);
     let b2 = c(b[2]);
     let turn = slack(wrap_lanes(b2 - h_mid).abs() - h_half - eps2);
-    let (p_mid, p_half) = (lane(&|k| arcs[k].0), lane(&|k| arcs[k].1));
-    let outside = lane(&|k| arcs[k].2).gt(c(0.0));
+    let (p_mid, p_half) = (two(arcs[0].0, arcs[1].0), two(arcs[0].1, arcs[1].1));
+    let outside = two(arcs[0].2, arcs[1].2).gt(c(0.0));
     let margin = p_half + eps2;
     let gap = |a: V, half: V| slack(wrap_lanes(a - p_mid).abs() - half - margin);
     let alpha = V::select(outside, gap(h_mid, h_half), c(0.0));
@@ -521,6 +525,36 @@ pub(crate) fn box_time_lower_bound_pair(
     let t = length / c(speed_max) * c(crate::index::BOX_SLACK);
     let t = V::select(t.is_nan(), c(0.0), t).to_array();
     [t[0], t[1]]
+}
+
+/// [`direction_arc`] of two rectangles to the same `b`, their three
+/// arctangents (both references in one, each rectangle's corners in one)
+/// side by side: the same bits.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn direction_arcs(lo: [&[f32; 3]; 2], hi: [&[f32; 3]; 2], b: &[f32; 3]) -> [(f32, f32); 2] {
+    let (r0, r1) = (
+        nearest_offset(lo[0], hi[0], b),
+        nearest_offset(lo[1], hi[1], b),
+    );
+    let references = atan2_lanes(
+        F32x4::from_array([r0.1, r1.1, r1.1, r1.1]),
+        F32x4::from_array([r0.0, r1.0, r1.0, r1.0]),
+    )
+    .to_array();
+    let (off0, off1) = (
+        corner_offsets(lo[0], hi[0], b, r0),
+        corner_offsets(lo[1], hi[1], b, r1),
+    );
+    [arc_of(references[0], off0), arc_of(references[1], off1)]
+}
+
+/// The lanes `[a, b, b, b]`: two cells' values for the pair bounds (the
+/// last two lanes repeat the second cell's and are ignored).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn two(a: f32, b: f32) -> F32x4 {
+    F32x4::from_array([a, b, b, b])
 }
 
 /// [`wrap_angle`](crate::math::wrap_angle) on lanes for angles in
@@ -547,9 +581,8 @@ fn backward_tangent_lanes(
 ) -> F32x4 {
     type V = F32x4;
     let c = V::splat;
-    let lane = |f: &dyn Fn(usize) -> f32| V::from_array([f(0), f(1), f(1), f(1)]);
-    let (lo0, lo1) = (lane(&|k| lo[k][0]), lane(&|k| lo[k][1]));
-    let (hi0, hi1) = (lane(&|k| hi[k][0]), lane(&|k| hi[k][1]));
+    let (lo0, lo1) = (two(lo[0][0], lo[1][0]), two(lo[0][1], lo[1][1]));
+    let (hi0, hi1) = (two(hi[0][0], hi[1][0]), two(hi[0][1], hi[1][1]));
     let [cb, sb] = cos_sin_b;
     let dist = |x: f32, y: f32| {
         let (x, y) = (c(x), c(y));
@@ -1211,21 +1244,40 @@ fn into_range(x: f32, lo: f32, hi: f32) -> f32 {
 /// convex polygon to an outside point span less than π and are bounded by
 /// those from its corners.
 fn direction_arc(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> (f32, f32) {
-    // Reference: the direction from the rectangle's nearest point.
-    let rx = b[0] - into_range(b[0], lo[0], hi[0]);
-    let ry = b[1] - into_range(b[1], lo[1], hi[1]);
-    let reference = atan2_approx(ry, rx);
-    // The corners' directions relative to it, all four in one arctangent
-    // of (cross, dot) with the reference vector: within (−π, π) as the
-    // directions span less than π, so no wrapping is needed.
+    let r = nearest_offset(lo, hi, b);
+    arc_of(atan2_approx(r.1, r.0), corner_offsets(lo, hi, b, r))
+}
+
+/// The offset of `b` from the nearest point of the rectangle `[lo, hi]`:
+/// the reference direction of [`direction_arc`].
+#[inline(always)]
+fn nearest_offset(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3]) -> (f32, f32) {
+    (
+        b[0] - into_range(b[0], lo[0], hi[0]),
+        b[1] - into_range(b[1], lo[1], hi[1]),
+    )
+}
+
+/// The directions from the rectangle's corners to `b` relative to the
+/// reference direction `(rx, ry)`, all four in one arctangent of (cross,
+/// dot) with the reference vector: within (−π, π) as the directions span
+/// less than π, so no wrapping is needed.
+#[inline(always)]
+fn corner_offsets(lo: &[f32; 3], hi: &[f32; 3], b: &[f32; 3], (rx, ry): (f32, f32)) -> [f32; 4] {
     let vx = F32x4::from_array([b[0] - lo[0], b[0] - hi[0], b[0] - lo[0], b[0] - hi[0]]);
     let vy = F32x4::from_array([b[1] - lo[1], b[1] - lo[1], b[1] - hi[1], b[1] - hi[1]]);
     let (rxv, ryv) = (F32x4::splat(rx), F32x4::splat(ry));
-    let off = atan2_lanes(rxv * vy - ryv * vx, rxv * vx + ryv * vy).to_array();
+    atan2_lanes(rxv * vy - ryv * vx, rxv * vx + ryv * vy).to_array()
+}
+
+/// The arc `(centre, half-width)` from the reference direction's angle and
+/// the corners' offsets from it; the reference and each offset err by up
+/// to the approximation's error.
+#[inline(always)]
+fn arc_of(reference: f32, off: [f32; 4]) -> (f32, f32) {
     let min = off.iter().fold(0.0f32, |m, &o| m.min(o));
     let max = off.iter().fold(0.0f32, |m, &o| m.max(o));
     let mid = reference + 0.5 * (min + max);
-    // The reference and each offset err by up to the approximation's error.
     (
         mid,
         0.5 * (max - min) + ANGLE_SLACK + 2.0 * ATAN2_APPROX_ERROR,
