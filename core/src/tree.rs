@@ -210,6 +210,14 @@ impl<'s, X: Vector, U: Vector> Tree<'s, X, U> {
         }
     }
 
+    /// Asks the CPU to start loading the slot at `index` into its cache
+    /// (a hint: nothing is read, and an index out of range is ignored).
+    /// On x86-64 one `prefetcht0`; elsewhere nothing.
+    #[inline(always)]
+    pub fn prefetch(&self, index: usize) {
+        prefetch_slice(self.slots, index);
+    }
+
     /// Every live node with its id, in slot order.
     pub fn iter(&self) -> impl Iterator<Item = (NodeId, &Node<X, U>)> + '_ {
         self.slots[..self.high as usize]
@@ -346,6 +354,21 @@ impl<X: Vector, U: Vector> Iterator for Ancestors<'_, '_, X, U> {
         self.next = self.tree.get(id).and_then(|n| n.parent());
         Some(id)
     }
+}
+
+/// Asks the CPU to start loading `items[index]` into its cache, if it
+/// exists (see [`Tree::prefetch`]).
+#[inline(always)]
+pub(crate) fn prefetch_slice<T>(items: &[T], index: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(item) = items.get(index) {
+        use core::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: SSE is part of the x86-64 baseline, and a prefetch only
+        // hints at an address (here of a live element); it reads nothing.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>((item as *const T).cast::<i8>()) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (items, index);
 }
 
 #[cfg(test)]

@@ -82,6 +82,15 @@ pub trait Visitor<X> {
         }
     }
 
+    /// A hint that point `id` is about to be bounded: a visitor may start
+    /// loading what it will read for it (the search calls it while it
+    /// walks a leaf's list, for visitors that
+    /// [batch](Visitor::batches_points) points). The default does nothing.
+    #[inline(always)]
+    fn prefetch(&self, id: u32) {
+        let _ = id;
+    }
+
     /// Whether the search should hand leaves to [`Visitor::point_bounds`]
     /// (else it calls [`Visitor::point_bound`] point by point, which costs
     /// less for cheap bounds). The default is `false`.
@@ -328,6 +337,7 @@ impl<X: Vector> KdIndex<'_, X> {
                 loop {
                     let mut k = 0;
                     while let (Some(&link), true) = (links.get(id as usize), k < LEAF_CHUNK) {
+                        visitor.prefetch(id);
                         ids[k] = id;
                         k += 1;
                         id = link.0;

@@ -614,6 +614,13 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         PREP
     }
 
+    /// Starts loading node `id` and its prepared quantities.
+    #[inline(always)]
+    fn prefetch(&self, id: u32) {
+        self.tree.prefetch(id as usize);
+        crate::tree::prefetch_slice(self.cache, id as usize);
+    }
+
     /// Scorers that prepare states bound a node's two children together
     /// on x86-64, where the car's cell bound runs them in two lanes; on
     /// other targets a pair would be two calls anyway.
