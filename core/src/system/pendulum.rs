@@ -541,6 +541,31 @@ impl DoublePendulum {
         V::select(t.is_nan(), c(0.0), t)
     }
 
+    /// [`System::time_lower_bounds_prepared`] eight states at a time
+    /// through [`F32x8`](crate::lanes::F32x8) (the last group too, however
+    /// short): the same bits as four lanes and as one, as every lane
+    /// computes what one scalar would.
+    ///
+    /// # Safety
+    /// The CPU supports AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn time_lower_bounds_wide(&self, from: &[[f32; 4]], to: &[f32; 4], out: &mut [f32]) {
+        use crate::lanes::{F32x8, Packed};
+        for (xs, os) in from.chunks(8).zip(out.chunks_mut(8)) {
+            let mut lanes = [[0.0f32; 8]; 4];
+            for (k, x) in xs.iter().enumerate() {
+                for (lane, v) in lanes.iter_mut().zip(x) {
+                    lane[k] = *v;
+                }
+            }
+            let t = self
+                .time_lower_bound_lanes(lanes.map(|l| F32x8::load(&l)), to)
+                .store();
+            os.copy_from_slice(&t[..os.len()]);
+        }
+    }
+
     /// A pendulum with validated parameters; the error names the bad field.
     pub fn new(params: PendulumParams) -> Result<Self, ParamError> {
         let p = params;
@@ -977,6 +1002,12 @@ impl System for DoublePendulum {
         out: &mut [f32],
     ) {
         let n = from.len().min(pf.len()).min(out.len());
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::wide_lanes() {
+            // SAFETY: the CPU runs AVX2 (just checked).
+            unsafe { self.time_lower_bounds_wide(&from[..n], to, &mut out[..n]) };
+            return;
+        }
         for (xs, os) in from[..n].chunks(4).zip(out[..n].chunks_mut(4)) {
             let mut lanes = [[0.0f32; 4]; 4];
             for (k, x) in xs.iter().enumerate() {
