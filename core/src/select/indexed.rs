@@ -535,6 +535,18 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const L
 impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, const LIMIT: bool>
     Search<'_, '_, S, Sc, PREP, COST, LIMIT>
 {
+    /// The rule's value bound of a cell at the scorer's cell bound `score`
+    /// and the cell's smallest cost-to-come; `+∞` for a cell whose nodes
+    /// all fail the query's cost filter.
+    #[inline]
+    fn cell_value(&self, score: f32, cost_lo: f32) -> f32 {
+        if cost_lo >= self.query.cost_below {
+            f32::INFINITY
+        } else {
+            self.choice.value_bound(score, cost_lo)
+        }
+    }
+
     /// The prepared quantities of node `id` with state `x`: kept, computed,
     /// or (for a scorer that does not read them) zeros.
     #[inline]
@@ -568,6 +580,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                 .lower_bound_box(self.system, lo, hi, self.query.target)
         };
         if COST {
+            // The cost filter was checked above: `cell_value` without it.
             self.choice.value_bound(score, cost_lo)
         } else {
             score
@@ -595,14 +608,10 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         if !COST {
             return scores;
         }
-        let value = |score: f32, cost_lo: f32| {
-            if cost_lo >= self.query.cost_below {
-                f32::INFINITY
-            } else {
-                self.choice.value_bound(score, cost_lo)
-            }
-        };
-        [value(scores[0], cost_lo[0]), value(scores[1], cost_lo[1])]
+        [
+            self.cell_value(scores[0], cost_lo[0]),
+            self.cell_value(scores[1], cost_lo[1]),
+        ]
     }
 
     /// [`Visitor::point_bound`] of a leaf's points, with one call of

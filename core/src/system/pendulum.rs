@@ -551,8 +551,20 @@ impl DoublePendulum {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn time_lower_bounds_wide(&self, from: &[[f32; 4]], to: &[f32; 4], out: &mut [f32]) {
-        use crate::lanes::{F32x8, Packed};
-        for (xs, os) in from.chunks(8).zip(out.chunks_mut(8)) {
+        self.time_lower_bounds_in::<crate::lanes::F32x8>(from, to, out);
+    }
+
+    /// [`System::time_lower_bounds_prepared`] `V::WIDTH` states at a time:
+    /// the states' coordinates gathered into lanes, the bound, the lanes
+    /// stored.
+    #[inline(always)]
+    fn time_lower_bounds_in<V: crate::lanes::Packed>(
+        &self,
+        from: &[[f32; 4]],
+        to: &[f32; 4],
+        out: &mut [f32],
+    ) {
+        for (xs, os) in from.chunks(V::WIDTH).zip(out.chunks_mut(V::WIDTH)) {
             let mut lanes = [[0.0f32; 8]; 4];
             for (k, x) in xs.iter().enumerate() {
                 for (lane, v) in lanes.iter_mut().zip(x) {
@@ -560,7 +572,7 @@ impl DoublePendulum {
                 }
             }
             let t = self
-                .time_lower_bound_lanes(lanes.map(|l| F32x8::load(&l)), to)
+                .time_lower_bound_lanes(lanes.map(|l| V::load(&l)), to)
                 .store();
             os.copy_from_slice(&t[..os.len()]);
         }
@@ -1008,18 +1020,7 @@ impl System for DoublePendulum {
             unsafe { self.time_lower_bounds_wide(&from[..n], to, &mut out[..n]) };
             return;
         }
-        for (xs, os) in from[..n].chunks(4).zip(out[..n].chunks_mut(4)) {
-            let mut lanes = [[0.0f32; 4]; 4];
-            for (k, x) in xs.iter().enumerate() {
-                for (lane, v) in lanes.iter_mut().zip(x) {
-                    lane[k] = *v;
-                }
-            }
-            let t = self
-                .time_lower_bound_lanes(lanes.map(F32x4::from_array), to)
-                .to_array();
-            os.copy_from_slice(&t[..os.len()]);
-        }
+        self.time_lower_bounds_in::<F32x4>(&from[..n], to, &mut out[..n]);
     }
 
     /// The larger of the crude form of [`System::time_lower_bound`] (angle
