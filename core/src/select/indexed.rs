@@ -614,9 +614,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         ]
     }
 
-    /// [`Visitor::point_bound`] of a leaf's points, with one call of
-    /// [`TransitionScorer::lower_bounds_prepared`] for those that pass the
-    /// query's filters.
     /// Scorers that prepare states bound a leaf's nodes together; the
     /// others (the Euclidean baseline) one at a time.
     fn batches_points(&self) -> bool {
@@ -637,7 +634,16 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         PREP && cfg!(target_arch = "x86_64")
     }
 
+    /// [`Visitor::point_bound`] of a leaf's points, with one call of
+    /// [`TransitionScorer::lower_bounds_prepared`] for those that pass the
+    /// query's filters; under a rule that weighs cost, once something has
+    /// been scored, those the current bound keeps are raised at once with
+    /// [`TransitionScorer::refine_bounds`] (still lower bounds: the search
+    /// stays exact).
     fn point_bounds(&mut self, ids: &[u32], out: &mut [Option<f32>]) {
+        let refine =
+            COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
+        let limit = if refine { self.bound() } else { f32::INFINITY };
         let scratch = &mut *self.scratch;
         for (chunk, outs) in ids.chunks(LEAF_BATCH).zip(out.chunks_mut(LEAF_BATCH)) {
             let mut k = 0;
@@ -665,6 +671,42 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                 &self.target,
                 &mut scratch.leaf_bounds[..k],
             );
+            if refine && limit < f32::INFINITY {
+                // The rule weighs cost and something has been scored: the
+                // nodes that the current bound keeps are raised to the
+                // scorer's tighter bound now, the others keep the cheap
+                // one, which already rules them out. Under such rules the
+                // node bounds admit most of an opened leaf, and a bound
+                // raised only at the flush lets the search visit (and the
+                // flush bound again) many nodes that the raised bound
+                // would have kept out; before anything is scored, or
+                // without cost in the rule, raising at the flush is
+                // cheaper (the first-solution searches: 3–6 % more wall
+                // time when raised here).
+                let mut m = 0;
+                for j in 0..k {
+                    let b = scratch.leaf_bounds[j];
+                    let v = self.choice.value_bound(b, scratch.leaf_costs[j]);
+                    if v <= limit || v.is_nan() {
+                        scratch.leaf_states[m] = scratch.leaf_states[j];
+                        scratch.leaf_prepared[m] = scratch.leaf_prepared[j];
+                        scratch.leaf_costs[m] = scratch.leaf_costs[j];
+                        scratch.leaf_slot[m] = scratch.leaf_slot[j];
+                        scratch.leaf_bounds[m] = if b.is_nan() { f32::NEG_INFINITY } else { b };
+                        m += 1;
+                    } else if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
+                        *o = Some(v);
+                    }
+                }
+                k = m;
+                self.scorer.refine_bounds(
+                    self.system,
+                    &scratch.leaf_states[..k],
+                    &scratch.leaf_prepared[..k],
+                    &self.target,
+                    &mut scratch.leaf_bounds[..k],
+                );
+            }
             for j in 0..k {
                 if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
                     let b = scratch.leaf_bounds[j];

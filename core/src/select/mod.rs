@@ -61,6 +61,19 @@ pub enum Rule {
     },
 }
 
+impl Rule {
+    /// Whether the rule's value depends on the nodes' cost-to-come (a
+    /// positive cost weight): AO-RRT's and Anytime-RRT's rules once they
+    /// have a solution, not before.
+    pub fn weighs_cost(&self) -> bool {
+        match *self {
+            Rule::Weighted { cost, .. } => cost > 0.0,
+            Rule::StateCost { cost_weight } => cost_weight > 0.0,
+            Rule::Nearest | Rule::BestInBall { .. } => false,
+        }
+    }
+}
+
 /// One selection request.
 #[derive(Clone, Copy, Debug)]
 pub struct Query<'a, X> {
@@ -575,6 +588,21 @@ mod tests {
             active_only: false,
             cost_below: f32::INFINITY,
         }
+    }
+
+    #[test]
+    fn only_a_positive_cost_weight_weighs_cost() {
+        assert!(!Rule::Nearest.weighs_cost());
+        assert!(!Rule::BestInBall { radius: 1.0 }.weighs_cost());
+        assert!(!Rule::StateCost { cost_weight: 0.0 }.weighs_cost());
+        assert!(Rule::StateCost { cost_weight: 0.5 }.weighs_cost());
+        let weighted = |cost| Rule::Weighted {
+            distance: 1.0,
+            cost,
+        };
+        assert!(!weighted(0.0).weighs_cost());
+        assert!(!weighted(f32::NAN).weighs_cost());
+        assert!(weighted(0.1).weighs_cost());
     }
 
     #[test]
