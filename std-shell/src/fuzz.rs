@@ -6,8 +6,8 @@
 //! | [`scene`] | [`Scene::parse`] (TOML, every field check, the core's constructors) | the error's `Display`, [`Scene::problem`] |
 //! | [`bench_file`] | [`Matrix::parse`] | — |
 //! | [`weights`] | [`Mlp::parse`] (`.l4w`: header, checksum, shapes, postcard payload) for each system | inference on edge inputs; the same bytes with a *repaired* checksum, so that mutations reach the payload checks |
-//! | [`golden`] | [`golden::parse`] and [`golden::verify`] | the cases; a repaired checksum too |
-//! | [`dataset`] | [`dataset::parse`] (the CSV reader) | [`train::featurize`] for each system whose header it has |
+//! | [`fn@golden`] | [`golden::parse`] and [`golden::verify`] | the cases; a repaired checksum too |
+//! | [`fn@dataset`] | [`dataset::parse`] (the CSV reader) | [`train::featurize`] for each system whose header it has |
 //! | [`records`] | [`results::read_records`] (the bench's JSON Lines) | [`results::cells`], the Markdown and CSV tables |
 //!
 //! Two harnesses drive them. `fuzz/` (its own workspace) wraps each in a

@@ -4,7 +4,7 @@
 //! The committed files in `weights/` are included with `include_bytes!`, so
 //! a CLI or a firmware plans with the learned selector without any file at
 //! run time; on a microcontroller the bytes stay in flash and
-//! [`Mlp`](super::Mlp) reads them in place.
+//! [`super::Mlp`] reads them in place.
 //!
 //! Every embedded file is checked **at compile time** (magic, version and
 //! checksum, via the `const fn` [`check_envelope`]): a corrupt or truncated

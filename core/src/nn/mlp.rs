@@ -98,7 +98,8 @@ pub const DSP_CHANNELS: usize = 160;
 /// not fit beside the tree in the LM3S6965's 64 KiB of RAM, so every
 /// evaluation prepares its channels as it goes. The results are the same
 /// bits either way. On a Cortex-M4/M7 the batched forward pass of
-/// [`Kernel::Dsp`] reads its own table instead ([`DSP_CHANNELS`]), so
+/// [`Kernel::Dsp`] reads its own table instead (`DSP_CHANNELS`, built for
+/// that target only), so
 /// only single evaluations ([`Mlp::predict`]) decode their constants.
 #[cfg(target_pointer_width = "64")]
 pub const PREPARED_CHANNELS: usize = 256;

@@ -1,7 +1,7 @@
 //! Measuring a selector against a reference on the planner's own queries.
 //!
 //! An approximate selector (for example an [`IndexedSelector`] in
-//! approximate mode, [`IndexedSelector::limit_candidates`]) is only worth
+//! approximate mode, [`IndexedSelector::approximate`]) is only worth
 //! its speed if it picks what the exact one picks. The honest place to
 //! measure that is the queries a planner really asks, on the trees it
 //! really grows: [`Shadow`] is a [`NodeSelector`] that answers every query
@@ -17,7 +17,7 @@
 //! reference pick's.
 //!
 //! [`IndexedSelector`]: super::indexed::IndexedSelector
-//! [`IndexedSelector::limit_candidates`]: super::indexed::IndexedSelector::limit_candidates
+//! [`IndexedSelector::approximate`]: super::indexed::IndexedSelector::approximate
 
 use super::{
     Choice, NodeSelector, Query, Rule, SelectionStats, SelectorFull, TransitionScorer, TreeOf,

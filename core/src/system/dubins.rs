@@ -392,7 +392,7 @@ impl System for DubinsCar {
     }
 
     /// Two cells in the lanes of one register on x86-64
-    /// ([`box_time_lower_bound_pair`]), the same bits as two calls.
+    /// (`box_time_lower_bound_pair`), the same bits as two calls.
     #[cfg(target_arch = "x86_64")]
     fn time_lower_bound_box_pair_prepared(
         &self,
@@ -701,7 +701,8 @@ fn turn_loss<V: Lanes>(x: V) -> V {
 /// for `β`, and for both ramps together when `L ≥ ρ(α + β)` (they do not
 /// overlap). ∎
 ///
-/// `g` is evaluated through the lower bound [`turn_loss`], which keeps
+/// `g` is evaluated through the lower bound `turn_loss` (the Taylor sum
+/// to `x⁹/9!`, see its proof in the source), which keeps
 /// every term a bound. Every term grows with each input, so smaller inputs
 /// (as on an index cell) give a smaller bound. `core/tests/systems.rs`
 /// checks it against exact Dubins lengths.
@@ -1096,7 +1097,7 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 ///   type CS outside both circles (and CC inside one);
 /// * inside the left circle (`y ≥ 0` puts the point outside the right one)
 ///   the length of the shortest RL path, the optimum there
-///   ([`inside_left_circle_lanes`]), more than `πρ`; on a band of relative
+///   (`inside_left_circle_lanes` in the source), more than `πρ`; on a band of relative
 ///   width `INSIDE_MARGIN` inside the circle's edge, where float rounding
 ///   could put a point on the wrong side of the jump between the two
 ///   formulas, it answers 0, which is always a bound.

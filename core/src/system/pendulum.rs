@@ -1004,7 +1004,7 @@ impl System for DoublePendulum {
     }
 
     /// [`System::time_lower_bound`] four nodes at a time on
-    /// [`F32x4`](crate::lanes::F32x4): the same bits.
+    /// [`crate::lanes::F32x4`]: the same bits.
     fn time_lower_bounds_prepared(
         &self,
         from: &[[f32; 4]],
@@ -1026,7 +1026,7 @@ impl System for DoublePendulum {
     /// The larger of the crude form of [`System::time_lower_bound`] (angle
     /// gap over `ω_max`, rate gap over `α_i`) at the smallest gaps between
     /// `b` and the box, and the one-sided double-integrator bound of
-    /// [`box_joint_time`] (times the point bound's factor, less 10⁻⁴),
+    /// `box_joint_time` (times the point bound's factor, less 10⁻⁴),
     /// less a relative 2⁻¹⁸. Neither exceeds the bound of a state in the
     /// box (module docs, *Time between two states*).
     fn time_lower_bound_box(&self, lo: &[f32; 4], hi: &[f32; 4], b: &[f32; 4]) -> f32 {

@@ -73,7 +73,7 @@
 //!   path between them, so `T ≥ L_Dubins / v_max`; the jackknife limit,
 //!   the trailer and the obstacles only remove trajectories, which cannot
 //!   make the minimum smaller. The bound is the car's
-//!   ([`dubins::length_lower_bound`](super::dubins::length_lower_bound),
+//!   ([`super::dubins::length_lower_bound`],
 //!   itself below the Dubins length, with its proofs) on the tractor's
 //!   poses over `v_max`, less a relative `2⁻¹⁶` that covers the
 //!   difference between the exact arcs and the RK4 steps that
@@ -600,7 +600,7 @@ impl System for Trailer {
         self.combine(l / self.params.speed_max, a, b)
     }
 
-    /// [`dubins::length_lower_bounds`](super::dubins::length_lower_bounds)
+    /// [`super::dubins::length_lower_bounds`]
     /// on the tractors' poses, four at a time, then the trailer's term.
     fn time_lower_bounds_prepared(
         &self,

@@ -184,7 +184,7 @@ pub struct RunLimits {
 }
 
 /// The estimated cost of one run, in µs (at least 1): the measured mean
-/// time to a first solution ([`MEASURED`]) for a run that ends there (RRT
+/// time to a first solution (the table `MEASURED` in the source) for a run that ends there (RRT
 /// always, every planner with `first_solution`), else the whole budget;
 /// either way at most the budget (the time limit, or the iteration budget
 /// times the measured time per iteration). A run `plan` refuses at once

@@ -39,7 +39,7 @@
 //! 200 000 iterations), the lattice search reaches a few per cent for a
 //! fraction of the work. On the trailer (no exact cost) the search labels
 //! sit at a median 1.0–1.08× the tractor's Dubins lower bound
-//! ([`System::time_lower_bound`](l4kde_core::system::System::time_lower_bound)),
+//! ([`l4kde_core::system::System::time_lower_bound`]),
 //! the tree labels at 2.0–2.2×.
 //!
 //! Roots (starts) are processed in parallel, each with its own generator

@@ -1,13 +1,13 @@
 //! A resolution-limited uniform-cost search over a system's extreme
 //! controls: the obstacle-free "hybrid Dijkstra" that the planner labels
-//! ([`super::planner_labels`]) come from.
+//! ([`mod@super::planner_labels`]) come from.
 //!
 //! From a root state the search repeatedly takes the cheapest state not
 //! yet expanded (a binary heap ordered by cost-to-come, ties by insertion
 //! order), **claims its cell** – the state's coordinates divided by a
 //! per-coordinate resolution, angles on the circle – unless a cheaper
 //! state claimed it first, and expands it with every control of a fixed
-//! set, each held for one primitive step ([`SearchOptions::step`]) through
+//! set, each held for one primitive step ([`SearchOptions::hold_steps`]) through
 //! [`Problem::propagate`] (so every motion is valid: the trailer's
 //! jackknife limit, the pendulum's rate bound). Each claimed state is a
 //! *representative*: the cheapest arrival found in its cell, with the exact

@@ -79,7 +79,7 @@
 //! shift: `vpmuludq`, `vpaddq`, `vpsrlvq`, all in AVX2. The identity
 //! holds when `f(d_lo) ≥ lo` and `f(d_hi) ≤ hi`, which is always true for
 //! multipliers below 1 (`s ≥ 31`: `f` steps by at most 1) and is checked
-//! otherwise ([`plan::VecChannel::new`] has the case analysis); a network
+//! otherwise (`plan::VecChannel::new` has the case analysis); a network
 //! with a channel outside this range, a total shift below 24, or more
 //! prepared data than [`PREPARED_WORDS`] runs on the SSE2 kernel instead.
 //!
@@ -90,7 +90,7 @@
 //! (`vpternlogq` on AVX-512) packs it. Fields never carry into each other
 //! as every value is below 256. The stored word layout of one layer is the
 //! input word layout of the next, which preparation accounts for when it
-//! lays out the next layer's weights ([`plan::Shape::position`]).
+//! lays out the next layer's weights (`plan::Shape::position`).
 //!
 //! ## Why the bits are the reference's
 //!
