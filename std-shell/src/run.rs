@@ -36,7 +36,7 @@ use crate::report::{
     SelectionReport,
 };
 use crate::scene::{Scene, SceneError, SceneProblem};
-use l4kde_core::index::{HeapItem, IndexStorage, KdNode, Link, Metric};
+use l4kde_core::index::{HeapItem, IndexStorage, KdNode, LeafList, LeafListStorage, Link, Metric};
 use l4kde_core::nn::features::Featurize;
 use l4kde_core::nn::{Mlp, WeightsError};
 use l4kde_core::plan::Status;
@@ -753,6 +753,35 @@ struct IndexBuffers<X> {
     heap: Vec<HeapItem>,
 }
 
+/// The storage of an index's contiguous leaf lists
+/// ([`l4kde_core::index::KdIndex::keep_leaf_lists`]): an entry per index
+/// node and a slab of twice the capacity's ids (stale copies accumulate
+/// until the slab starts over).
+struct LeafListBuffers {
+    entries: Vec<LeafList>,
+    ids: Vec<u32>,
+}
+
+impl LeafListBuffers {
+    fn with_bucket<X: l4kde_core::system::Vector>(
+        capacity: usize,
+        bucket: usize,
+    ) -> Result<LeafListBuffers, RunError> {
+        let nodes = IndexStorage::<X>::nodes_for(capacity, bucket);
+        Ok(LeafListBuffers {
+            entries: try_vec(LeafList::EMPTY, nodes, "leaf list entries")?,
+            ids: try_vec(0u32, capacity.saturating_mul(2), "leaf list slots")?,
+        })
+    }
+
+    fn storage(&mut self) -> LeafListStorage<'_> {
+        LeafListStorage {
+            entries: &mut self.entries,
+            ids: &mut self.ids,
+        }
+    }
+}
+
 /// `n` copies of `value`, or an error naming `what` when the allocator
 /// refuses the memory (instead of aborting the process).
 fn try_vec<T: Clone>(value: T, n: usize, what: &str) -> Result<Vec<T>, RunError> {
@@ -906,14 +935,17 @@ where
     let capacity = ctx.options.capacity;
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
     let mut buffers = IndexBuffers::<S::State>::with_bucket(capacity, PREPARED_BUCKET)?;
+    let mut lists = LeafListBuffers::with_bucket::<S::State>(capacity, PREPARED_BUCKET)?;
     let mut prepared = vec![[0.0; 4]; capacity];
     let mut sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
         .map_err(index_error)?;
+    sel.index_mut().keep_leaf_lists(lists.storage());
     sel.approximate(ctx.options.approximation);
     let Some(mode) = ctx.options.shadow else {
         return with_planner(problem, &mut sel, ctx);
     };
     let mut shadow_buffers = IndexBuffers::<S::State>::with_bucket(capacity, PREPARED_BUCKET)?;
+    let mut shadow_lists = LeafListBuffers::with_bucket::<S::State>(capacity, PREPARED_BUCKET)?;
     let mut shadow_prepared = vec![[0.0; 4]; capacity];
     let mut shadow = IndexedSelector::with_prepared(
         sys,
@@ -922,6 +954,7 @@ where
         &mut shadow_prepared,
     )
     .map_err(index_error)?;
+    shadow.index_mut().keep_leaf_lists(shadow_lists.storage());
     shadow.approximate(mode);
     let mut shadowed = Shadow::new(sel, shadow, judge);
     let mut outcome = with_planner(problem, &mut shadowed, ctx)?;

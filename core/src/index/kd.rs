@@ -8,6 +8,7 @@
 //! degenerate into long chains.
 
 use super::heap::HeapItem;
+use super::leaf_lists::{LeafListStorage, LeafLists};
 use super::{IndexError, Metric, PointSource};
 use crate::system::Vector;
 
@@ -254,6 +255,9 @@ pub struct KdIndex<'s, X> {
     rebuilding: bool,
     /// Rebuilds so far (node indices held across a rebuild are stale).
     rebuilds: u32,
+    /// Contiguous copies of the leaf lists, if kept
+    /// ([`KdIndex::keep_leaf_lists`]).
+    pub(super) lists: Option<LeafLists<'s>>,
 }
 
 impl<'s, X: Vector> KdIndex<'s, X> {
@@ -286,6 +290,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             exhausted_at: 0,
             rebuilding: false,
             rebuilds: 0,
+            lists: None,
         };
         index.links.fill(Link::EMPTY);
         index.clear();
@@ -305,6 +310,27 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         self.exhausted_at = 0;
         self.len = 0;
         self.high = 0;
+        if let Some(l) = self.lists.as_mut() {
+            l.clear();
+        }
+    }
+
+    /// Keeps contiguous copies of the leaf lists in `storage` from now on,
+    /// which searches that bound every point of the leaves they open read
+    /// instead of walking the lists (see [`LeafListStorage`]); the same
+    /// points in the same order, so the same answers. Entries beyond
+    /// `storage.entries` (one per node of the index's node storage) and
+    /// lists longer than `storage.ids` are walked as before.
+    pub fn keep_leaf_lists(&mut self, storage: LeafListStorage<'s>) {
+        self.lists = Some(LeafLists::new(storage));
+    }
+
+    /// Forgets the copy of leaf `n`'s list, which is about to change.
+    #[inline]
+    fn list_changes(&mut self, n: usize) {
+        if let Some(l) = self.lists.as_mut() {
+            l.invalidate(n);
+        }
     }
 
     /// The metric the index was built with.
@@ -415,6 +441,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             n = child_for(node, &x, key);
             depth += 1;
         }
+        self.list_changes(n);
         let leaf = &mut self.nodes[n];
         self.links[id as usize] = Link(leaf.child);
         leaf.child = id;
@@ -506,6 +533,9 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             return false;
         };
         self.live_nodes += 2;
+        for k in [n, c, c + 1] {
+            self.list_changes(k);
+        }
         self.nodes[c] = KdNode::empty_leaf(n as u32);
         self.nodes[c + 1] = KdNode::empty_leaf(n as u32);
         let mut id = leaf.child;
@@ -616,6 +646,9 @@ impl<'s, X: Vector> KdIndex<'s, X> {
     fn rebuild_at<P: PointSource<X> + ?Sized>(&mut self, src: &P, v: usize) {
         self.rebuilding = true;
         self.rebuilds = self.rebuilds.wrapping_add(1);
+        if let Some(l) = self.lists.as_mut() {
+            l.clear();
+        }
         let mut head = END;
         let mut count = 0u32;
         let mut fresh = KdNode::<X>::empty_leaf(self.nodes[v].parent);
@@ -716,6 +749,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                 n
             }
         };
+        self.list_changes(leaf);
         let mut n = leaf as u32;
         while n != END {
             let node = &mut self.nodes[n as usize];
@@ -763,6 +797,34 @@ impl<'s, X: Vector> KdIndex<'s, X> {
             id = self.links[id as usize].0;
         }
         self.nodes[n] = node;
+    }
+
+    /// Checks (for tests) that every reachable leaf's contiguous copy, if
+    /// one is kept and valid, is its list; makes the missing copies.
+    #[cfg(test)]
+    pub(crate) fn check_lists(&mut self) {
+        extern crate std;
+        let Some(lists) = self.lists.as_mut() else {
+            return;
+        };
+        let mut stack = std::vec![0usize];
+        while let Some(n) = stack.pop() {
+            let node = self.nodes[n];
+            if node.is_leaf() {
+                let mut chain = std::vec::Vec::new();
+                let mut id = node.child;
+                while let Some(&l) = self.links.get(id as usize) {
+                    chain.push(id);
+                    id = l.0;
+                }
+                if let Some(copy) = lists.list(n, node.child, self.links) {
+                    assert_eq!(copy, &chain[..], "leaf {n}");
+                }
+            } else if node.is_inner() {
+                stack.push(node.child as usize);
+                stack.push(node.child as usize + 1);
+            }
+        }
     }
 
     /// Checks the structure (for tests): counts, parents, lists and boxes agree.

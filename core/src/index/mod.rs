@@ -70,11 +70,13 @@
 
 mod heap;
 mod kd;
+mod leaf_lists;
 mod point_set;
 mod search;
 
 pub use heap::HeapItem;
 pub use kd::{IndexArrays, IndexStorage, KdIndex, KdNode, Link};
+pub use leaf_lists::{LeafList, LeafListStorage};
 pub use point_set::PointSet;
 pub use search::Visitor;
 pub(crate) use search::LEAF_CHUNK;

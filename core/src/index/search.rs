@@ -230,6 +230,14 @@ impl<X: Vector> KdIndex<'_, X> {
         }
         let nodes = &self.nodes[..self.used as usize];
         let links = &*self.links;
+        // On a microcontroller (no operating system) the copies are
+        // compiled out: its RAM has no room for them, and its image none
+        // for their code.
+        let mut lists = if visitor.batches_points() && cfg!(not(target_os = "none")) {
+            self.lists.as_mut()
+        } else {
+            None
+        };
         // Node entries never exceed the reachable nodes; points get the
         // rest: as single entries for a visitor that bounds points one by
         // one, as runs (one queue entry per opened leaf) for one that
@@ -333,14 +341,29 @@ impl<X: Vector> KdIndex<'_, X> {
                 let mut ids = [0u32; LEAF_CHUNK];
                 let mut bounds = [None; LEAF_CHUNK];
                 let mut run = runs.begin();
+                // The leaf's contiguous copy if kept, else its list.
+                let copy = match lists.as_mut() {
+                    Some(l) => l.list(item as usize, node.child, links),
+                    None => None,
+                };
                 let mut id = node.child;
+                let mut at = 0usize;
                 loop {
                     let mut k = 0;
-                    while let (Some(&link), true) = (links.get(id as usize), k < LEAF_CHUNK) {
-                        visitor.prefetch(id);
-                        ids[k] = id;
-                        k += 1;
-                        id = link.0;
+                    if let Some(copy) = copy {
+                        for (slot, &pid) in ids.iter_mut().zip(copy.get(at..).unwrap_or(&[])) {
+                            visitor.prefetch(pid);
+                            *slot = pid;
+                            k += 1;
+                        }
+                        at += k;
+                    } else {
+                        while let (Some(&link), true) = (links.get(id as usize), k < LEAF_CHUNK) {
+                            visitor.prefetch(id);
+                            ids[k] = id;
+                            k += 1;
+                            id = link.0;
+                        }
                     }
                     if k == 0 {
                         break;

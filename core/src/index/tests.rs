@@ -389,6 +389,27 @@ impl search::Visitor<[f32; 3]> for BatchedKnn<'_> {
     }
 }
 
+/// The `k` nearest points to `target` through [`BatchedKnn`]: the
+/// visitor after the search.
+fn batched_knn<'a>(
+    index: &mut KdIndex<'_, [f32; 3]>,
+    points: &'a [Option<[f32; 3]>],
+    metric: Metric<[f32; 3]>,
+    target: [f32; 3],
+    k: usize,
+) -> BatchedKnn<'a> {
+    let mut v = BatchedKnn {
+        src: Src(points),
+        metric,
+        target,
+        k,
+        best: Vec::new(),
+        visits: Vec::new(),
+    };
+    index.best_first(&mut v);
+    v
+}
+
 /// Runs of leaf points: the k nearest equal brute force, with a queue
 /// that has room for every run (then points come in increasing bound, as
 /// single entries did), with none (every run is visited when its leaf is
@@ -423,21 +444,77 @@ fn leaf_runs_stay_exact_with_and_without_room() {
         for q in 0..30 {
             let target = random_point(&mut rng, clustered);
             let k = 1 + q % 9;
-            let mut v = BatchedKnn {
-                src: Src(&points),
-                metric,
-                target,
-                k,
-                best: Vec::new(),
-                visits: Vec::new(),
-            };
-            index.best_first(&mut v);
+            let v = batched_knn(&mut index, &points, metric, target, k);
             let all = brute(&points, &metric, &target);
             assert_eq!(v.best, all[..k], "seed {seed}, query {q}");
             if extra >= 512 {
                 assert!(
                     v.visits.windows(2).all(|w| w[0] <= w[1]),
                     "seed {seed}, query {q}: visits out of order"
+                );
+            }
+        }
+    }
+}
+
+/// Contiguous copies of the leaf lists: after inserts, removes (ids
+/// reused lowest-first), moves, splits, rebuilds (a pool that runs out,
+/// and explicit ones) and clears, every valid copy is its leaf's list,
+/// and a batching search that reads them finds what brute force finds,
+/// with a slab that holds them all and with one that keeps starting over.
+#[test]
+fn leaf_list_copies_follow_every_change() {
+    const IDS: usize = 300;
+    for (seed, clustered, pool, slab) in [
+        (1, false, 200, 2 * IDS),
+        (2, true, 200, 2 * IDS),
+        (3, false, 30, 2 * IDS),
+        (4, false, 200, 40),
+        (5, true, 30, 17),
+    ] {
+        let mut rng = Rng::seed(seed);
+        let mut store = Store::new(IDS, pool, pool + 600);
+        let mut entries = vec![LeafList::EMPTY; pool];
+        let mut ids = vec![0u32; slab];
+        let mut index = store.index(8);
+        index.keep_leaf_lists(LeafListStorage {
+            entries: &mut entries,
+            ids: &mut ids,
+        });
+        let metric = *index.metric();
+        let mut points: Vec<Option<[f32; 3]>> = vec![None; IDS];
+        for round in 0..40 {
+            for _ in 0..rng.below(30) {
+                let id = rng.below(IDS as u32) as usize;
+                if points[id].is_some() && rng.chance(0.5) {
+                    assert!(index.remove(&Src(&points), id as u32));
+                    points[id] = None;
+                } else if let Some(free) = points.iter().position(|p| p.is_none()) {
+                    // A fresh point in the lowest free id, or a live one moved.
+                    let id = if rng.chance(0.7) { free } else { id };
+                    points[id] = Some(random_point(&mut rng, clustered));
+                    index.insert(&Src(&points), id as u32).unwrap();
+                }
+            }
+            match round % 13 {
+                5 => index.rebuild(&Src(&points)),
+                12 => {
+                    index.clear();
+                    points.iter_mut().for_each(|p| *p = None);
+                }
+                _ => {}
+            }
+            index.check(&Src(&points));
+            index.check_lists();
+            for q in 0..4 {
+                let target = random_point(&mut rng, clustered);
+                let k = 1 + q % 5;
+                let v = batched_knn(&mut index, &points, metric, target, k);
+                let all = brute(&points, &metric, &target);
+                assert_eq!(
+                    v.best,
+                    all[..k.min(all.len())],
+                    "seed {seed}, round {round}"
                 );
             }
         }

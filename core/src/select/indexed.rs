@@ -881,7 +881,7 @@ mod tests {
     use super::*;
     use crate::digest::tree_digest;
     use crate::index::Metric;
-    use crate::index::{HeapItem, KdNode, Link};
+    use crate::index::{HeapItem, KdNode, LeafList, LeafListStorage, Link};
     use crate::plan::rrt::Rrt;
     use crate::plan::{IterationLimit, Planner, Status};
     use crate::problem::{Problem, Propagation};
@@ -954,6 +954,29 @@ mod tests {
                 links: &mut self.links,
                 nodes: &mut self.nodes,
                 heap: &mut self.heap,
+            }
+        }
+    }
+
+    /// Storage for the index's contiguous leaf lists.
+    struct Lists {
+        entries: Vec<LeafList>,
+        ids: Vec<u32>,
+    }
+
+    impl Lists {
+        /// Entries for an index of `cap` points in leaves of `bucket`, and
+        /// a slab of `slots` ids.
+        fn new(cap: usize, bucket: usize, slots: usize) -> Self {
+            Lists {
+                entries: vec![LeafList::EMPTY; IndexStorage::<X>::nodes_for(cap, bucket)],
+                ids: vec![0; slots],
+            }
+        }
+        fn get(&mut self) -> LeafListStorage<'_> {
+            LeafListStorage {
+                entries: &mut self.entries,
+                ids: &mut self.ids,
             }
         }
     }
@@ -1078,6 +1101,7 @@ mod tests {
     ) -> (u64, u64) {
         let cap = tree.capacity();
         let mut st = Storage::new(cap, DEFAULT_BUCKET);
+        let mut lists = Lists::new(cap, DEFAULT_BUCKET, 2 * cap);
         // Every other check keeps the nodes' prepared quantities beside
         // them; the others prepare as they go. Both must equal the scan.
         let mut prepared = vec![[0.0f32; 4]; cap];
@@ -1088,6 +1112,10 @@ mod tests {
         } else {
             IndexedSelector::new(p.system(), scorer.clone(), st.get()).unwrap()
         };
+        // Half the checks read contiguous copies of the leaf lists.
+        if rng.chance(0.5) {
+            sel.index_mut().keep_leaf_lists(lists.get());
+        }
         for (id, _) in tree.iter() {
             sel.inserted(p.system(), tree, id).unwrap();
         }
@@ -1174,9 +1202,13 @@ mod tests {
         let mut slots = vec![DubinsNode::EMPTY; 900];
         let mut tree = Tree::new(&mut slots);
         let mut st = Storage::new(900, 4);
+        // Contiguous leaf lists in a slab far too short for all of them, so
+        // that it starts over again and again.
+        let mut lists = Lists::new(900, 4, 64);
         let mut sel =
             IndexedSelector::with_bucket(p.system(), ExactDubinsScorer::default(), st.get(), 4)
                 .unwrap();
+        sel.index_mut().keep_leaf_lists(lists.get());
         let mut scorer = ExactDubinsScorer::default();
         let root = tree.add_root(*p.start()).unwrap();
         sel.inserted(p.system(), &tree, root).unwrap();

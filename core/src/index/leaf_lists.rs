@@ -1,0 +1,162 @@
+//! Contiguous copies of the kd-tree's leaf lists, for searches that open
+//! many leaves.
+//!
+//! A leaf keeps its points as a linked list through the per-id
+//! [`Link`]s: cheap to update, but walking it is one dependent load per
+//! point, and on a tree of thousands of nodes those loads miss the first
+//! cache level. A search that bounds every point of the leaves it opens
+//! (the learned and exact selectors open 5–30 leaves per query) spends a
+//! good part of its time in that walk. `LeafLists` keeps, per leaf, a
+//! copy of its list as consecutive ids in one slab, made the first time a
+//! search walks the leaf and read instead of the list from then on, until
+//! the leaf changes.
+//!
+//! **Validity.** The index invalidates a leaf's copy whenever the leaf's
+//! membership can change: a point inserted into it or unlinked from it, a
+//! split (the leaf and its two fresh children), and a rebuild or a clear
+//! (every copy, by a new generation). A copy is used only when it was made
+//! in the current generation and not invalidated since, so it always holds
+//! exactly the leaf's list, in the list's order. When the slab is full it
+//! starts over under a new generation.
+//!
+//! The storage is the caller's (two slices, no allocation); an index
+//! without it walks the lists as before
+//! ([`KdIndex::keep_leaf_lists`](super::KdIndex::keep_leaf_lists)).
+
+use super::kd::Link;
+
+/// A leaf's copy in the slab: where it starts, how many ids, and the
+/// generation it was made in (0: none).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LeafList {
+    start: u32,
+    len: u32,
+    generation: u32,
+}
+
+impl LeafList {
+    /// No copy, to initialise storage with.
+    pub const EMPTY: Self = LeafList {
+        start: 0,
+        len: 0,
+        generation: 0,
+    };
+}
+
+/// The caller's storage for the contiguous copies of an index's leaf
+/// lists ([`KdIndex::keep_leaf_lists`](super::KdIndex::keep_leaf_lists)):
+/// one entry per kd-tree node (as many as the index's node storage) and
+/// a slab of ids (as many as the index holds points, or more: a larger
+/// slab starts over less often).
+///
+/// A leaf's points are a linked list through the per-id links, and
+/// walking it is one dependent load per point. A search that bounds every
+/// point of the leaves it opens (the learned and exact selectors open
+/// 5–30 leaves per query) reads the leaf's copy instead: consecutive ids,
+/// made the first time a search walks the leaf, used until the leaf
+/// changes. The index forgets a leaf's copy whenever a point is inserted
+/// into it or unlinked from it or it splits, and every copy at a rebuild,
+/// a clear, or when the slab is full and starts over; so a copy in use
+/// always holds exactly its leaf's list, in the list's order, and the
+/// searches' answers are the same with or without copies.
+#[derive(Debug)]
+pub struct LeafListStorage<'s> {
+    /// One entry per kd-tree node.
+    pub entries: &'s mut [LeafList],
+    /// The ids of the copies.
+    pub ids: &'s mut [u32],
+}
+
+/// The copies of the leaf lists (see the module docs).
+#[derive(Debug)]
+pub(super) struct LeafLists<'s> {
+    entries: &'s mut [LeafList],
+    ids: &'s mut [u32],
+    /// Slab slots in use.
+    used: usize,
+    /// The current generation (never 0).
+    generation: u32,
+}
+
+impl<'s> LeafLists<'s> {
+    /// Empty copies over `storage`.
+    pub(super) fn new(storage: LeafListStorage<'s>) -> Self {
+        let LeafListStorage { entries, ids } = storage;
+        entries.fill(LeafList::EMPTY);
+        // Slab offsets are `u32`s.
+        let n = ids.len().min(u32::MAX as usize);
+        let ids = &mut ids[..n];
+        LeafLists {
+            entries,
+            ids,
+            used: 0,
+            generation: 1,
+        }
+    }
+
+    /// Forgets the copy of node `n` (its list may change).
+    #[inline]
+    pub(super) fn invalidate(&mut self, n: usize) {
+        if let Some(e) = self.entries.get_mut(n) {
+            e.generation = 0;
+        }
+    }
+
+    /// Forgets every copy, and empties the slab.
+    pub(super) fn clear(&mut self) {
+        self.used = 0;
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            // After 2³² generations old entries could match again.
+            self.entries.fill(LeafList::EMPTY);
+            self.generation = 1;
+        }
+    }
+
+    /// The ids of leaf `n`, whose list starts at `head`: its copy, made now
+    /// from the list (through `links`) if it has none; `None` if the list
+    /// does not fit in the slab (the caller walks it).
+    #[inline]
+    pub(super) fn list(&mut self, n: usize, head: u32, links: &[Link]) -> Option<&[u32]> {
+        let e = *self.entries.get(n)?;
+        if e.generation != self.generation {
+            self.copy(n, head, links)?;
+        }
+        let e = self.entries.get(n)?;
+        self.ids
+            .get(e.start as usize..e.start as usize + e.len as usize)
+    }
+
+    /// Copies leaf `n`'s list into the slab (starting the slab over when
+    /// the rest of it is too short); `None` if it does not fit at all.
+    fn copy(&mut self, n: usize, head: u32, links: &[Link]) -> Option<()> {
+        loop {
+            let start = self.used;
+            let mut at = start;
+            let mut id = head;
+            let mut fits = true;
+            while let Some(&next) = links.get(id as usize) {
+                let Some(slot) = self.ids.get_mut(at) else {
+                    fits = false;
+                    break;
+                };
+                *slot = id;
+                at += 1;
+                id = next.0;
+            }
+            if fits {
+                self.used = at;
+                *self.entries.get_mut(n)? = LeafList {
+                    start: start as u32,
+                    len: (at - start) as u32,
+                    generation: self.generation,
+                };
+                return Some(());
+            }
+            if start == 0 {
+                return None;
+            }
+            self.clear();
+        }
+    }
+}
