@@ -106,6 +106,9 @@ pub const DEFAULT_BUCKET: usize = 8;
 /// iterations) −4.0 %, its AO-RRT −2.8 %; the pendulum's SST −4.0 %, its
 /// first RRT solutions (8 seeds) −2.8 %. Of the sizes tried (20, 24, 28,
 /// 32, 48) 32 is the only one better than 16 on every one of these runs.
+/// With the contiguous leaf lists (`KdIndex::keep_leaf_lists`), leaves of
+/// 24 and 48 took 2.7 % more and 0.4 % less wall time than 32 on learned
+/// RRT on the maze (8 seeds × 2, same process): 32 stays.
 pub const PREPARED_BUCKET: usize = 32;
 
 /// A selector that searches the spatial index with a scorer's lower bounds.
