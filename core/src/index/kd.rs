@@ -310,9 +310,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
         self.exhausted_at = 0;
         self.len = 0;
         self.high = 0;
-        if let Some(l) = self.lists.as_mut() {
-            l.clear();
-        }
+        self.all_lists_change();
     }
 
     /// Keeps contiguous copies of the leaf lists in `storage` from now on,
@@ -323,6 +321,14 @@ impl<'s, X: Vector> KdIndex<'s, X> {
     /// lists longer than `storage.ids` are walked as before.
     pub fn keep_leaf_lists(&mut self, storage: LeafListStorage<'s>) {
         self.lists = Some(LeafLists::new(storage));
+    }
+
+    /// Forgets every leaf list's copy (the lists are rebuilt or cleared).
+    #[inline]
+    fn all_lists_change(&mut self) {
+        if let Some(l) = self.lists.as_mut() {
+            l.clear();
+        }
     }
 
     /// Forgets the copy of leaf `n`'s list, which is about to change.
@@ -646,9 +652,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
     fn rebuild_at<P: PointSource<X> + ?Sized>(&mut self, src: &P, v: usize) {
         self.rebuilding = true;
         self.rebuilds = self.rebuilds.wrapping_add(1);
-        if let Some(l) = self.lists.as_mut() {
-            l.clear();
-        }
+        self.all_lists_change();
         let mut head = END;
         let mut count = 0u32;
         let mut fresh = KdNode::<X>::empty_leaf(self.nodes[v].parent);

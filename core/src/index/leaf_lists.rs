@@ -1,27 +1,11 @@
 //! Contiguous copies of the kd-tree's leaf lists, for searches that open
-//! many leaves.
-//!
-//! A leaf keeps its points as a linked list through the per-id
-//! [`Link`]s: cheap to update, but walking it is one dependent load per
-//! point, and on a tree of thousands of nodes those loads miss the first
-//! cache level. A search that bounds every point of the leaves it opens
-//! (the learned and exact selectors open 5–30 leaves per query) spends a
-//! good part of its time in that walk. `LeafLists` keeps, per leaf, a
-//! copy of its list as consecutive ids in one slab, made the first time a
-//! search walks the leaf and read instead of the list from then on, until
-//! the leaf changes.
-//!
-//! **Validity.** The index invalidates a leaf's copy whenever the leaf's
-//! membership can change: a point inserted into it or unlinked from it, a
-//! split (the leaf and its two fresh children), and a rebuild or a clear
-//! (every copy, by a new generation). A copy is used only when it was made
-//! in the current generation and not invalidated since, so it always holds
-//! exactly the leaf's list, in the list's order. When the slab is full it
-//! starts over under a new generation.
-//!
-//! The storage is the caller's (two slices, no allocation); an index
-//! without it walks the lists as before
-//! ([`KdIndex::keep_leaf_lists`](super::KdIndex::keep_leaf_lists)).
+//! many leaves: what they are for, when a copy is made and when it is
+//! forgotten is told at [`LeafListStorage`], the caller's storage for
+//! them; an index without it walks the lists as before
+//! ([`KdIndex::keep_leaf_lists`](super::KdIndex::keep_leaf_lists)). A
+//! copy is used only when it was made in the current generation and not
+//! invalidated since; the slab starts over under a new generation when
+//! it is full.
 
 use super::kd::Link;
 

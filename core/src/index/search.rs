@@ -342,10 +342,9 @@ impl<X: Vector> KdIndex<'_, X> {
                 let mut bounds = [None; LEAF_CHUNK];
                 let mut run = runs.begin();
                 // The leaf's contiguous copy if kept, else its list.
-                let copy = match lists.as_mut() {
-                    Some(l) => l.list(item as usize, node.child, links),
-                    None => None,
-                };
+                let copy = lists
+                    .as_mut()
+                    .and_then(|l| l.list(item as usize, node.child, links));
                 let mut id = node.child;
                 let mut at = 0usize;
                 loop {
