@@ -1002,7 +1002,7 @@ pub(crate) fn raise_to_words_of<X>(
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(never)]
 fn words_lower_bound_scalar(dx: f32, dy: f32, ca: f32, sa: f32, cb: f32, sb: f32) -> f32 {
-    super::dubins_words::words_lower_bound_lanes::<f32>(dx, dy, ca, sa, cb, sb)
+    super::dubins_words::words_lower_bound_skipping(dx, dy, ca, sa, cb, sb)
 }
 
 /// The body of [`length_lower_bound`], from the offset `(dx, dy)` of `b`

@@ -99,116 +99,473 @@ pub fn words_lower_bound(dx: f32, dy: f32, ca: f32, sa: f32, cb: f32, sb: f32) -
 /// divided by `ρ`) with `(cb, sb)`; see the module docs.
 #[inline(always)]
 pub(crate) fn words_lower_bound_lanes<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V) -> V {
-    let c = V::splat;
-    let d2 = dx * dx + dy * dy;
-    let d = d2.sqrt();
-    let zero = d.eq(c(0.0));
-    let (cphi, sphi) = (
-        V::select(zero, c(1.0), dx / d),
-        V::select(zero, c(0.0), dy / d),
-    );
-    // α = θa − φ, β = θb − φ.
-    let (c_a, s_a) = (ca * cphi + sa * sphi, sa * cphi - ca * sphi);
-    let (c_b, s_b) = (cb * cphi + sb * sphi, sb * cphi - cb * sphi);
-    let c_ab = c_a * c_b + s_a * s_b;
-    let s_ab = s_a * c_b - c_a * s_b;
-    // Scale of the rounding of the quantities below.
-    let scale = d + c(4.0);
-    let margin = c(16.0 * ROUND) * (d2 + c(8.0));
-    let inf = c(f32::INFINITY);
-
-    // LSL: (X, Y) = (d + sα − sβ, cβ − cα); t = A − α, q = β − A.
-    let (x, y) = (d + s_a - s_b, c_b - c_a);
-    let p2 = c(2.0) + d2 - c(2.0) * c_ab + c(2.0) * d * (s_a - s_b);
-    let p = (p2 - margin).max(c(0.0)).sqrt();
-    let (t, et) = angle(y * c_a - x * s_a, x * c_a + y * s_a, scale);
-    let (q, eq) = angle(s_b * x - c_b * y, c_b * x + s_b * y, scale);
-    let lsl = wrapped_lower(t, et) + p + wrapped_lower(q, eq);
-
-    // RSR: (X, Y) = (d − sα + sβ, cα − cβ); t = α − A, q = A − β.
-    let (x, y) = (d - s_a + s_b, c_a - c_b);
-    let p2 = c(2.0) + d2 - c(2.0) * c_ab + c(2.0) * d * (s_b - s_a);
-    let p = (p2 - margin).max(c(0.0)).sqrt();
-    let (t, et) = angle(s_a * x - c_a * y, c_a * x + s_a * y, scale);
-    let (q, eq) = angle(y * c_b - x * s_b, x * c_b + y * s_b, scale);
-    let rsr = wrapped_lower(t, et) + p + wrapped_lower(q, eq);
-
-    // p's uncertainty turns the angle of (p ± 2i) by at most δp / 2,
-    // δp ≤ √margin.
-    let ep = margin.sqrt() * c(0.5);
-
-    // LSR: W = (X + iY)(p + 2i), (X, Y) = (d + sα + sβ, −cα − cβ);
-    // t = arg W − α, q = arg W − β.
-    let (x, y) = (d + s_a + s_b, -c_a - c_b);
-    let p2 = c(-2.0) + d2 + c(2.0) * c_ab + c(2.0) * d * (s_a + s_b);
-    let exists = p2.ge(-margin);
-    let p = p2.max(c(0.0)).sqrt();
-    let p_lo = (p2 - margin).max(c(0.0)).sqrt();
-    let (wr, wi) = (x * p - c(2.0) * y, y * p + c(2.0) * x);
-    let ws = scale * (p + c(2.0));
-    let (t, et) = angle(wi * c_a - wr * s_a, wr * c_a + wi * s_a, ws);
-    let (q, eq) = angle(wi * c_b - wr * s_b, wr * c_b + wi * s_b, ws);
-    let lsr = wrapped_lower(t, et + ep) + p_lo + wrapped_lower(q, eq + ep);
-    let lsr = V::select(exists, lsr, inf);
-
-    // RSL: W = (X + iY)(p − 2i), (X, Y) = (d − sα − sβ, cα + cβ);
-    // t = α − arg W, q = β − arg W.
-    let (x, y) = (d - s_a - s_b, c_a + c_b);
-    let p2 = c(-2.0) + d2 + c(2.0) * c_ab - c(2.0) * d * (s_a + s_b);
-    let exists = p2.ge(-margin);
-    let p = p2.max(c(0.0)).sqrt();
-    let p_lo = (p2 - margin).max(c(0.0)).sqrt();
-    let (wr, wi) = (x * p + c(2.0) * y, y * p - c(2.0) * x);
-    let ws = scale * (p + c(2.0));
-    let (t, et) = angle(s_a * wr - c_a * wi, c_a * wr + s_a * wi, ws);
-    let (q, eq) = angle(s_b * wr - c_b * wi, c_b * wr + s_b * wi, ws);
-    let rsl = wrapped_lower(t, et + ep) + p_lo + wrapped_lower(q, eq + ep);
-    let rsl = V::select(exists, rsl, inf);
-
-    // α − β, for the CCC words.
-    let (ab, eab) = angle(s_ab, c_ab, c(4.0));
-    // The CCC cosine's margin, and acos's error there: its slope is
-    // 1/√(1 − c²), so an error δ in c moves it by at most √(2δ) near ±1.
-    let cm = margin * c(0.125);
-    let eacos = c(ATAN2_APPROX_ERROR) + (c(2.0) * cm).sqrt() + c(ROUND);
-
-    // RLR: cos = (6 − d² + 2cos(α−β) + 2d(sα − sβ)) / 8,
-    // p = 2π − acos, t = α − A + p/2 with A = arg(cα − cβ... ), q = α − β − t + p.
-    let k = (c(6.0) - d2 + c(2.0) * c_ab + c(2.0) * d * (s_a - s_b)) * c(0.125);
-    let exists = k.abs().lt(c(1.0) + cm);
-    let k = k.max(c(-1.0)).min(c(1.0));
-    let mid = c(TAU) - atan2_lanes((c(1.0) - k * k).max(c(0.0)).sqrt(), k);
-    let (x, y) = (d - s_a + s_b, c_a - c_b);
-    let (t0, et0) = angle(s_a * x - c_a * y, c_a * x + s_a * y, scale);
-    let t_raw = t0 + mid * c(0.5);
-    let e_t = et0 + eacos * c(0.5);
-    let t_lo = wrapped_lower(t_raw, e_t);
-    let t_mid = wrapped_lower(t_raw, c(0.0));
-    let q_raw = ab - t_mid + mid;
-    let rlr = t_lo + (mid - eacos) + wrapped_lower(q_raw, eab + e_t + eacos);
-    let rlr = V::select(exists, rlr, inf);
-
-    // LRL: cos = (6 − d² + 2cos(α−β) + 2d(sβ − sα)) / 8,
-    // t = −α − A + p/2 with A = atan2(cα − cβ, d + sα − sβ), q = β − α − t + p.
-    let k = (c(6.0) - d2 + c(2.0) * c_ab + c(2.0) * d * (s_b - s_a)) * c(0.125);
-    let exists = k.abs().lt(c(1.0) + cm);
-    let k = k.max(c(-1.0)).min(c(1.0));
-    let mid = c(TAU) - atan2_lanes((c(1.0) - k * k).max(c(0.0)).sqrt(), k);
-    let (x, y) = (d + s_a - s_b, c_a - c_b);
-    // −α − A = −arg(e^{iα}(X + iY)).
-    let (t0, et0) = angle(-(s_a * x + c_a * y), c_a * x - s_a * y, scale);
-    let t_raw = t0 + mid * c(0.5);
-    let e_t = et0 + eacos * c(0.5);
-    let t_lo = wrapped_lower(t_raw, e_t);
-    let t_mid = wrapped_lower(t_raw, c(0.0));
-    let q_raw = -ab - t_mid + mid;
-    let lrl = t_lo + (mid - eacos) + wrapped_lower(q_raw, eab + e_t + eacos);
-    let lrl = V::select(exists, lrl, inf);
-
+    let k = Chord::new(dx, dy, ca, sa, cb, sb);
+    let inf = V::splat(f32::INFINITY);
+    let lsl = k.lsl(k.lsl_start());
+    let rsr = k.rsr(k.rsr_start());
+    let (lsr_start, exists) = k.lsr_start();
+    let lsr = V::select(exists, k.lsr(lsr_start), inf);
+    let (rsl_start, exists) = k.rsl_start();
+    let rsl = V::select(exists, k.rsl(rsl_start), inf);
+    let ab = k.heading_change();
+    let cosine = k.rlr_cosine();
+    let (exists, eacos) = k.ccc_exists(cosine);
+    let rlr = V::select(exists, k.rlr(Chord::ccc_start(cosine, eacos), ab), inf);
+    let cosine = k.lrl_cosine();
+    let (exists, eacos) = k.ccc_exists(cosine);
+    let lrl = V::select(exists, k.lrl(Chord::ccc_start(cosine, eacos), ab), inf);
     let best = lsl.min(rsr).min(lsr).min(rsl).min(rlr).min(lrl);
+    finish(best)
+}
+
+/// [`words_lower_bound`] one pose at a time, the same bits, evaluating only
+/// what can lower the minimum: a word that cannot exist is left out, and a
+/// word is built piece by piece (its straight segment `p` or a `CCC` word's
+/// middle arc, then its first arc, then its last) and dropped as soon as
+/// the pieces so far are no smaller than the least word found so far, since
+/// the rest only adds non-negative arc lengths. The words are taken in a
+/// fixed order, the shorter of `LSL`'s and `RSR`'s straight first. On the
+/// Cortex-M4F this took a learned selection (`tests/firmware`) from 310 k
+/// to 274 k instructions, on the Cortex-M3 from 5.04 M to 4.33 M.
+///
+/// Why the bits are those of [`words_lower_bound_lanes`], whatever the
+/// input (NaN and infinities included): every arc term is a
+/// [`wrapped_lower`], which is `+0` or positive and never NaN, and every
+/// `p` is the square root of a `max(…, 0)`, which turns NaN into `+0`; so a
+/// `CSC` word is a non-negative number no smaller than its `p` (float
+/// addition of non-negative terms never decreases), and a `CCC` word that
+/// may exist (its cosine and margin finite) is a finite number no smaller
+/// than its middle arc less acos's error. The minimum of non-negative,
+/// non-NaN numbers without a `−0` has one bit pattern, whichever words are
+/// left out because they cannot be below it and in whatever order the rest
+/// are taken. The tests compare the two on millions of pairs, non-finite
+/// ones included. For a target without SIMD registers, where the lanes form
+/// runs on one lane anyway.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+pub(crate) fn words_lower_bound_skipping(
+    dx: f32,
+    dy: f32,
+    ca: f32,
+    sa: f32,
+    cb: f32,
+    sb: f32,
+) -> f32 {
+    let k = Chord::new(dx, dy, ca, sa, cb, sb);
+    // LSL and RSR always exist: the one with the shorter straight first.
+    let (lsl, rsr) = (k.lsl_start(), k.rsr_start());
+    // A CSC word's first arc and straight, then its last arc only if the
+    // first two are below the best so far.
+    let lower = |best: f32, (head, tail): (f32, LastArc<f32>)| {
+        if head < best {
+            best.min(tail.add_to(head))
+        } else {
+            best
+        }
+    };
+    let mut best = f32::INFINITY;
+    if lsl.2 <= rsr.2 {
+        best = lower(best, k.lsl_head(lsl));
+        if rsr.2 < best {
+            best = lower(best, k.rsr_head(rsr));
+        }
+    } else {
+        best = lower(best, k.rsr_head(rsr));
+        if lsl.2 < best {
+            best = lower(best, k.lsl_head(lsl));
+        }
+    }
+    let (lsr, exists) = k.lsr_start();
+    if exists && lsr.3 < best {
+        best = lower(best, k.lsr_head(lsr));
+    }
+    let (rsl, exists) = k.rsl_start();
+    if exists && rsl.3 < best {
+        best = lower(best, k.rsl_head(rsl));
+    }
+    // A CCC word's middle arc only where the word may exist, its first arc
+    // only if the middle one is below the best, its last only if the first
+    // two are (and α − β, which only the last arcs use, once).
+    let mut ab = None;
+    let mut ccc = |best: f32, cosine: f32, lrl: bool| {
+        let (true, eacos) = k.ccc_exists(cosine) else {
+            return best;
+        };
+        let start = Chord::ccc_start(cosine, eacos);
+        if start.0 - start.1 >= best {
+            return best;
+        }
+        let (head, tail) = if lrl {
+            k.lrl_head(start)
+        } else {
+            k.rlr_head(start)
+        };
+        if head >= best {
+            return best;
+        }
+        let (ab, eab) = *ab.get_or_insert_with(|| k.heading_change());
+        best.min(tail.add_to(head, ab, eab))
+    };
+    best = ccc(best, k.rlr_cosine(), false);
+    best = ccc(best, k.lrl_cosine(), true);
+    finish(best)
+}
+
+/// The minimum over the words, less the relative and absolute margins
+/// (module docs), clamped to `[0, ∞)` with NaN as 0.
+#[inline(always)]
+fn finish<V: Lanes>(best: V) -> V {
+    let c = V::splat;
     let best = best * c(1.0 - 1e-5) - c(4.0 * PI * 1e-5);
     let best = best.max(c(0.0));
     V::select(best.is_nan(), c(0.0), best)
+}
+
+/// The quantities every word shares, in the frame of the chord.
+struct Chord<V> {
+    /// The squared chord length `d²` (in units of `ρ²`).
+    d2: V,
+    /// The chord length `d`.
+    d: V,
+    /// `cos α`, `sin α`.
+    c_a: V,
+    s_a: V,
+    /// `cos β`, `sin β`.
+    c_b: V,
+    s_b: V,
+    /// `cos(α − β)`, `sin(α − β)`.
+    c_ab: V,
+    s_ab: V,
+    /// Scale of the rounding of the words' components.
+    scale: V,
+    /// Rounding margin of the words' `p²`.
+    margin: V,
+}
+
+/// The `(X, Y)` of a `CSC` word, its `p` and, for `LSR` and `RSL`, its `p`
+/// less the margin (`p` itself for `LSL` and `RSR`, already taken less it).
+type CscStart<V> = (V, V, V, V);
+
+/// A `CCC` word's middle arc `mid` and its error `eacos`.
+type CccStart<V> = (V, V);
+
+/// The last arc of a `CSC` word: the complex number whose angle it is,
+/// the rounding scale, and the error `p`'s uncertainty adds (`LSR`, `RSL`).
+struct LastArc<V> {
+    im: V,
+    re: V,
+    scale: V,
+    extra: Option<V>,
+}
+
+impl<V: Lanes> LastArc<V> {
+    /// `head` plus the arc's lower bound.
+    #[inline(always)]
+    fn add_to(self, head: V) -> V {
+        let (q, eq) = angle(self.im, self.re, self.scale);
+        let eq = match self.extra {
+            Some(e) => eq + e,
+            None => eq,
+        };
+        head + wrapped_lower(q, eq)
+    }
+}
+
+impl<V: Lanes> Chord<V> {
+    #[inline(always)]
+    fn new(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V) -> Self {
+        let c = V::splat;
+        let d2 = dx * dx + dy * dy;
+        let d = d2.sqrt();
+        let zero = d.eq(c(0.0));
+        let (cphi, sphi) = (
+            V::select(zero, c(1.0), dx / d),
+            V::select(zero, c(0.0), dy / d),
+        );
+        // α = θa − φ, β = θb − φ.
+        let (c_a, s_a) = (ca * cphi + sa * sphi, sa * cphi - ca * sphi);
+        let (c_b, s_b) = (cb * cphi + sb * sphi, sb * cphi - cb * sphi);
+        let c_ab = c_a * c_b + s_a * s_b;
+        let s_ab = s_a * c_b - c_a * s_b;
+        Chord {
+            d2,
+            d,
+            c_a,
+            s_a,
+            c_b,
+            s_b,
+            c_ab,
+            s_ab,
+            scale: d + c(4.0),
+            margin: c(16.0 * ROUND) * (d2 + c(8.0)),
+        }
+    }
+
+    /// LSL: (X, Y) = (d + sα − sβ, cβ − cα).
+    #[inline(always)]
+    fn lsl_start(&self) -> CscStart<V> {
+        let c = V::splat;
+        let (d, d2, s_a, s_b, c_a, c_b) = (self.d, self.d2, self.s_a, self.s_b, self.c_a, self.c_b);
+        let (x, y) = (d + s_a - s_b, c_b - c_a);
+        let p2 = c(2.0) + d2 - c(2.0) * self.c_ab + c(2.0) * d * (s_a - s_b);
+        let p = (p2 - self.margin).max(c(0.0)).sqrt();
+        (x, y, p, p)
+    }
+
+    /// LSL: t = A − α, q = β − A.
+    #[inline(always)]
+    fn lsl(&self, start: CscStart<V>) -> V {
+        let (head, tail) = self.lsl_head(start);
+        tail.add_to(head)
+    }
+
+    /// LSL's first arc and straight, and what its last arc needs.
+    #[inline(always)]
+    fn lsl_head(&self, (x, y, p, _): CscStart<V>) -> (V, LastArc<V>) {
+        let (s_a, s_b, c_a, c_b) = (self.s_a, self.s_b, self.c_a, self.c_b);
+        let (t, et) = angle(y * c_a - x * s_a, x * c_a + y * s_a, self.scale);
+        let tail = LastArc {
+            im: s_b * x - c_b * y,
+            re: c_b * x + s_b * y,
+            scale: self.scale,
+            extra: None,
+        };
+        (wrapped_lower(t, et) + p, tail)
+    }
+
+    /// RSR: (X, Y) = (d − sα + sβ, cα − cβ).
+    #[inline(always)]
+    fn rsr_start(&self) -> CscStart<V> {
+        let c = V::splat;
+        let (d, d2, s_a, s_b, c_a, c_b) = (self.d, self.d2, self.s_a, self.s_b, self.c_a, self.c_b);
+        let (x, y) = (d - s_a + s_b, c_a - c_b);
+        let p2 = c(2.0) + d2 - c(2.0) * self.c_ab + c(2.0) * d * (s_b - s_a);
+        let p = (p2 - self.margin).max(c(0.0)).sqrt();
+        (x, y, p, p)
+    }
+
+    /// RSR: t = α − A, q = A − β.
+    #[inline(always)]
+    fn rsr(&self, start: CscStart<V>) -> V {
+        let (head, tail) = self.rsr_head(start);
+        tail.add_to(head)
+    }
+
+    /// RSR's first arc and straight, and what its last arc needs.
+    #[inline(always)]
+    fn rsr_head(&self, (x, y, p, _): CscStart<V>) -> (V, LastArc<V>) {
+        let (s_a, s_b, c_a, c_b) = (self.s_a, self.s_b, self.c_a, self.c_b);
+        let (t, et) = angle(s_a * x - c_a * y, c_a * x + s_a * y, self.scale);
+        let tail = LastArc {
+            im: y * c_b - x * s_b,
+            re: x * c_b + y * s_b,
+            scale: self.scale,
+            extra: None,
+        };
+        (wrapped_lower(t, et) + p, tail)
+    }
+
+    /// p's uncertainty turns the angle of (p ± 2i) by at most δp / 2,
+    /// δp ≤ √margin.
+    #[inline(always)]
+    fn p_error(&self) -> V {
+        self.margin.sqrt() * V::splat(0.5)
+    }
+
+    /// LSR: (X, Y) = (d + sα + sβ, −cα − cβ), and whether it may exist.
+    #[inline(always)]
+    fn lsr_start(&self) -> (CscStart<V>, V::Mask) {
+        let c = V::splat;
+        let (d, d2, s_a, s_b, c_a, c_b) = (self.d, self.d2, self.s_a, self.s_b, self.c_a, self.c_b);
+        let (x, y) = (d + s_a + s_b, -c_a - c_b);
+        let p2 = c(-2.0) + d2 + c(2.0) * self.c_ab + c(2.0) * d * (s_a + s_b);
+        let exists = p2.ge(-self.margin);
+        let p = p2.max(c(0.0)).sqrt();
+        let p_lo = (p2 - self.margin).max(c(0.0)).sqrt();
+        ((x, y, p, p_lo), exists)
+    }
+
+    /// LSR: W = (X + iY)(p + 2i), t = arg W − α, q = arg W − β.
+    #[inline(always)]
+    fn lsr(&self, start: CscStart<V>) -> V {
+        let (head, tail) = self.lsr_head(start);
+        tail.add_to(head)
+    }
+
+    /// LSR's first arc and straight, and what its last arc needs.
+    #[inline(always)]
+    fn lsr_head(&self, (x, y, p, p_lo): CscStart<V>) -> (V, LastArc<V>) {
+        let c = V::splat;
+        let (s_a, s_b, c_a, c_b) = (self.s_a, self.s_b, self.c_a, self.c_b);
+        let ep = self.p_error();
+        let (wr, wi) = (x * p - c(2.0) * y, y * p + c(2.0) * x);
+        let ws = self.scale * (p + c(2.0));
+        let (t, et) = angle(wi * c_a - wr * s_a, wr * c_a + wi * s_a, ws);
+        let tail = LastArc {
+            im: wi * c_b - wr * s_b,
+            re: wr * c_b + wi * s_b,
+            scale: ws,
+            extra: Some(ep),
+        };
+        (wrapped_lower(t, et + ep) + p_lo, tail)
+    }
+
+    /// RSL: (X, Y) = (d − sα − sβ, cα + cβ), and whether it may exist.
+    #[inline(always)]
+    fn rsl_start(&self) -> (CscStart<V>, V::Mask) {
+        let c = V::splat;
+        let (d, d2, s_a, s_b, c_a, c_b) = (self.d, self.d2, self.s_a, self.s_b, self.c_a, self.c_b);
+        let (x, y) = (d - s_a - s_b, c_a + c_b);
+        let p2 = c(-2.0) + d2 + c(2.0) * self.c_ab - c(2.0) * d * (s_a + s_b);
+        let exists = p2.ge(-self.margin);
+        let p = p2.max(c(0.0)).sqrt();
+        let p_lo = (p2 - self.margin).max(c(0.0)).sqrt();
+        ((x, y, p, p_lo), exists)
+    }
+
+    /// RSL: W = (X + iY)(p − 2i), t = α − arg W, q = β − arg W.
+    #[inline(always)]
+    fn rsl(&self, start: CscStart<V>) -> V {
+        let (head, tail) = self.rsl_head(start);
+        tail.add_to(head)
+    }
+
+    /// RSL's first arc and straight, and what its last arc needs.
+    #[inline(always)]
+    fn rsl_head(&self, (x, y, p, p_lo): CscStart<V>) -> (V, LastArc<V>) {
+        let c = V::splat;
+        let (s_a, s_b, c_a, c_b) = (self.s_a, self.s_b, self.c_a, self.c_b);
+        let ep = self.p_error();
+        let (wr, wi) = (x * p + c(2.0) * y, y * p - c(2.0) * x);
+        let ws = self.scale * (p + c(2.0));
+        let (t, et) = angle(s_a * wr - c_a * wi, c_a * wr + s_a * wi, ws);
+        let tail = LastArc {
+            im: s_b * wr - c_b * wi,
+            re: c_b * wr + s_b * wi,
+            scale: ws,
+            extra: Some(ep),
+        };
+        (wrapped_lower(t, et + ep) + p_lo, tail)
+    }
+
+    /// α − β and its error, for the CCC words.
+    #[inline(always)]
+    fn heading_change(&self) -> (V, V) {
+        angle(self.s_ab, self.c_ab, V::splat(4.0))
+    }
+
+    /// The CCC cosine's margin, and acos's error there: its slope is
+    /// 1/√(1 − c²), so an error δ in c moves it by at most √(2δ) near ±1.
+    #[inline(always)]
+    fn acos_margins(&self) -> (V, V) {
+        let c = V::splat;
+        let cm = self.margin * c(0.125);
+        let eacos = c(ATAN2_APPROX_ERROR) + (c(2.0) * cm).sqrt() + c(ROUND);
+        (cm, eacos)
+    }
+
+    /// Whether a CCC word of cosine `k` may exist, with acos's error.
+    #[inline(always)]
+    fn ccc_exists(&self, k: V) -> (V::Mask, V) {
+        let (cm, eacos) = self.acos_margins();
+        (k.abs().lt(V::splat(1.0) + cm), eacos)
+    }
+
+    /// A CCC word's middle arc `2π − acos(k)` from its cosine `k`, with
+    /// acos's error `eacos`.
+    #[inline(always)]
+    fn ccc_start(k: V, eacos: V) -> CccStart<V> {
+        let c = V::splat;
+        let k = k.max(c(-1.0)).min(c(1.0));
+        let mid = c(TAU) - atan2_lanes((c(1.0) - k * k).max(c(0.0)).sqrt(), k);
+        (mid, eacos)
+    }
+
+    /// RLR's cosine `(6 − d² + 2cos(α−β) + 2d(sα − sβ)) / 8`; its middle arc
+    /// is `2π − acos`.
+    #[inline(always)]
+    fn rlr_cosine(&self) -> V {
+        let c = V::splat;
+        (c(6.0) - self.d2 + c(2.0) * self.c_ab + c(2.0) * self.d * (self.s_a - self.s_b)) * c(0.125)
+    }
+
+    /// RLR: t = α − A + p/2 with A = arg(cα − cβ... ), q = α − β − t + p.
+    #[inline(always)]
+    fn rlr(&self, start: CccStart<V>, (ab, eab): (V, V)) -> V {
+        let (head, tail) = self.rlr_head(start);
+        tail.add_to(head, ab, eab)
+    }
+
+    /// RLR's first and middle arcs, and what its last arc needs.
+    #[inline(always)]
+    fn rlr_head(&self, (mid, eacos): CccStart<V>) -> (V, CccLastArc<V>) {
+        let (d, s_a, s_b, c_a, c_b) = (self.d, self.s_a, self.s_b, self.c_a, self.c_b);
+        let (x, y) = (d - s_a + s_b, c_a - c_b);
+        let t0 = angle(s_a * x - c_a * y, c_a * x + s_a * y, self.scale);
+        ccc_head(t0, mid, eacos, false)
+    }
+
+    /// LRL's cosine `(6 − d² + 2cos(α−β) + 2d(sβ − sα)) / 8`.
+    #[inline(always)]
+    fn lrl_cosine(&self) -> V {
+        let c = V::splat;
+        (c(6.0) - self.d2 + c(2.0) * self.c_ab + c(2.0) * self.d * (self.s_b - self.s_a)) * c(0.125)
+    }
+
+    /// LRL: t = −α − A + p/2 with A = atan2(cα − cβ, d + sα − sβ),
+    /// q = β − α − t + p.
+    #[inline(always)]
+    fn lrl(&self, start: CccStart<V>, (ab, eab): (V, V)) -> V {
+        let (head, tail) = self.lrl_head(start);
+        tail.add_to(head, ab, eab)
+    }
+
+    /// LRL's first and middle arcs, and what its last arc needs.
+    #[inline(always)]
+    fn lrl_head(&self, (mid, eacos): CccStart<V>) -> (V, CccLastArc<V>) {
+        let (d, s_a, s_b, c_a, c_b) = (self.d, self.s_a, self.s_b, self.c_a, self.c_b);
+        let (x, y) = (d + s_a - s_b, c_a - c_b);
+        // −α − A = −arg(e^{iα}(X + iY)).
+        let t0 = angle(-(s_a * x + c_a * y), c_a * x - s_a * y, self.scale);
+        ccc_head(t0, mid, eacos, true)
+    }
+}
+
+/// A `CCC` word's first arc `t = t0 + mid/2` (lower bound and value) and
+/// middle arc, from `t0` and its error, the middle arc `mid` and acos's
+/// error: the head `t_lo + (mid − eacos)` and what the last arc needs.
+#[inline(always)]
+fn ccc_head<V: Lanes>((t0, et0): (V, V), mid: V, eacos: V, lrl: bool) -> (V, CccLastArc<V>) {
+    let c = V::splat;
+    let t_raw = t0 + mid * c(0.5);
+    let e_t = et0 + eacos * c(0.5);
+    let t_lo = wrapped_lower(t_raw, e_t);
+    let t_mid = wrapped_lower(t_raw, c(0.0));
+    let tail = CccLastArc {
+        t_mid,
+        mid,
+        e: e_t + eacos,
+        lrl,
+    };
+    (t_lo + (mid - eacos), tail)
+}
+
+/// The last arc of a `CCC` word: `q = ±(α − β) − t + mid` (`−` for `LRL`)
+/// with `t` at its value `t_mid`, and the error of `t` and acos.
+struct CccLastArc<V> {
+    t_mid: V,
+    mid: V,
+    e: V,
+    lrl: bool,
+}
+
+impl<V: Lanes> CccLastArc<V> {
+    /// `head` plus the arc's lower bound, given `α − β` and its error.
+    #[inline(always)]
+    fn add_to(self, head: V, ab: V, eab: V) -> V {
+        let ab = if self.lrl { -ab } else { ab };
+        let q_raw = ab - self.t_mid + self.mid;
+        head + wrapped_lower(q_raw, eab + self.e)
+    }
 }
 
 #[cfg(test)]
@@ -321,6 +678,60 @@ mod tests {
                 };
                 assert_eq!(out[k].to_bits(), want.to_bits(), "batch {n}, pose {k}");
             }
+        }
+    }
+
+    /// The pose pairs of [`near_degenerate_pairs_stay_below`] and random
+    /// ones at every range, in units of ρ, with a few non-finite inputs.
+    fn pairs(rng: &mut Rng, i: usize) -> [f32; 6] {
+        let th = rng.range(-PI, PI);
+        let (ca, sa) = (libm::cosf(th), libm::sinf(th));
+        let tiny = rng.range(-1e-4, 1e-4);
+        let r = [0.0f32, 1e-3, 0.3, 1.0, 2.0, 4.0, 8.0, 30.0, 300.0][i % 9] * rng.range(0.0, 1.2);
+        let phi = rng.range(-PI, PI);
+        let (dx, dy, thb) = match (i / 9) % 5 {
+            0 => (r * libm::cosf(phi), r * libm::sinf(phi), rng.range(-PI, PI)),
+            1 => (r * ca, r * sa, th + tiny),
+            2 => (-r * ca, -r * sa, th + PI + tiny),
+            3 => (
+                -sa + (1.0 + tiny) * libm::cosf(phi),
+                ca + (1.0 + tiny) * libm::sinf(phi),
+                th,
+            ),
+            _ => (4.0 * (1.0 + tiny) * ca, 4.0 * (1.0 + tiny) * sa, th + tiny),
+        };
+        let (cb, sb) = (libm::cosf(thb), libm::sinf(thb));
+        let mut v = [dx, dy, ca, sa, cb, sb];
+        if i % 97 == 7 {
+            let bad = [
+                f32::NAN,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                3e7,
+                -1e19,
+                f32::MAX,
+            ];
+            v[(i / 97) % 6] = bad[(i / 582) % 6];
+            if i.is_multiple_of(5) {
+                v[(i / 7) % 6] = bad[(i / 11) % 6];
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn skipping_words_gives_the_bits_of_all_six() {
+        let mut rng = Rng::seed(21);
+        for i in 0..2_000_000 {
+            let [dx, dy, ca, sa, cb, sb] = pairs(&mut rng, i);
+            let all = words_lower_bound_lanes::<f32>(dx, dy, ca, sa, cb, sb);
+            let skipping = words_lower_bound_skipping(dx, dy, ca, sa, cb, sb);
+            assert_eq!(
+                all.to_bits(),
+                skipping.to_bits(),
+                "pair {i}: {:?}: {all} against {skipping}",
+                [dx, dy, ca, sa, cb, sb]
+            );
         }
     }
 

@@ -223,7 +223,13 @@ fn main() -> ! {
 
     // The stack's high-water mark over everything before the latest paint.
     let mut peak = stack_peak();
-    for run in &DEMO_RUNS {
+    // `probes-only` (scripts/firmware-profile.sh) skips the demo runs.
+    let runs = if cfg!(feature = "probes-only") {
+        &DEMO_RUNS[..0]
+    } else {
+        &DEMO_RUNS[..]
+    };
+    for run in runs {
         paint_free_stack();
         let t0 = ticks();
         let result = run_demo(run, STORAGE);
@@ -261,7 +267,11 @@ fn main() -> ! {
 
     peak = peak.max(stack_peak());
     paint_free_stack();
-    const EVALS: u32 = 200;
+    const EVALS: u32 = if cfg!(feature = "probes-only") {
+        1
+    } else {
+        200
+    };
     match network_probe(EVALS, ticks) {
         Ok(p) => {
             let per = |t: u64| to_insns(t) / u64::from(p.evaluations.max(1));
