@@ -834,23 +834,26 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             n = m;
         }
         // The slots hold each candidate's bound: the node bound from the
-        // search (no cost in the rule) or the raised one.
-        if refine || (PREP && !COST) {
-            self.scorer.score_prepared_bounded(
-                self.system,
-                &b.states[..n],
-                &b.prepared[..n],
-                &self.target,
-                &mut b.scores[..n],
-            );
-        } else {
-            self.scorer.score_prepared(
-                self.system,
-                &b.states[..n],
-                &b.prepared[..n],
-                &self.target,
-                &mut b.scores[..n],
-            );
+        // search (no cost in the rule) or the raised one. A batch that the
+        // raised bounds emptied costs the scorer nothing.
+        if n > 0 {
+            if refine || (PREP && !COST) {
+                self.scorer.score_prepared_bounded(
+                    self.system,
+                    &b.states[..n],
+                    &b.prepared[..n],
+                    &self.target,
+                    &mut b.scores[..n],
+                );
+            } else {
+                self.scorer.score_prepared(
+                    self.system,
+                    &b.states[..n],
+                    &b.prepared[..n],
+                    &self.target,
+                    &mut b.scores[..n],
+                );
+            }
         }
         for i in 0..n {
             self.choice.offer(b.ids[i], b.scores[i], b.costs[i]);

@@ -804,6 +804,7 @@ pub(crate) fn length_lower_bounds_of<X>(
     out: &mut [f32],
     xy: impl Fn(&X) -> [f32; 2],
 ) {
+    #[cfg(target_arch = "x86_64")]
     run_lanes(&mut Poses {
         from,
         pf,
@@ -814,8 +815,32 @@ pub(crate) fn length_lower_bounds_of<X>(
         xy: &xy,
         bound: PoseBound::Length,
     });
+    // Without SIMD registers four lanes are four scalars kept in memory:
+    // one pose at a time keeps them in registers (the same bits per pose).
+    #[cfg(not(target_arch = "x86_64"))]
+    for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
+        let q = xy(x);
+        *o = length_lower_bound_scalar(to[0] - q[0], to[1] - q[1], p[0], p[1], pt[0], pt[1], rho);
+    }
 }
 
+/// [`length_lower_bound_lane`] of one pose, out of line (see
+/// [`length_lower_bounds_of`]).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(never)]
+fn length_lower_bound_scalar(
+    dx: f32,
+    dy: f32,
+    ca: f32,
+    sa: f32,
+    cb: f32,
+    sb: f32,
+    rho: f32,
+) -> f32 {
+    length_lower_bound_lane::<f32>(dx, dy, ca, sa, cb, sb, rho)
+}
+
+#[cfg(any(target_arch = "x86_64", test))]
 /// Per-pose work on lanes of any width, for [`run_lanes`].
 trait PoseLanes {
     /// Poses in the batch.
@@ -828,6 +853,7 @@ trait PoseLanes {
 /// AVX2 eight at a time ([`F32x8`](crate::lanes::F32x8)), the last group
 /// too however short: the same bits, as every lane computes what one
 /// scalar would.
+#[cfg(any(target_arch = "x86_64", test))]
 #[inline(always)]
 fn run_lanes<B: PoseLanes>(b: &mut B) {
     #[cfg(target_arch = "x86_64")]
@@ -854,13 +880,13 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
 }
 
 /// What a [`Poses`] batch computes per pose.
+#[cfg(any(target_arch = "x86_64", test))]
 #[derive(Clone, Copy)]
 enum PoseBound {
     /// `out[i]` ← [`length_lower_bound`].
     Length,
     /// `out[i]` raised to the six-word bound times `scale`
     /// ([`raise_to_words_of`]).
-    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Words {
         /// Factor from a length to the bound's unit.
         scale: f32,
@@ -870,6 +896,7 @@ enum PoseBound {
 /// The poses `(xy(from[i]), heading)` (cosine and sine the first two of
 /// `pf[i]`) against the pose `to` (`pt`), for [`run_lanes`]:
 /// [`length_lower_bounds_of`] and [`raise_to_words_of`].
+#[cfg(any(target_arch = "x86_64", test))]
 struct Poses<'a, X, F> {
     from: &'a [X],
     pf: &'a [Prepared],
@@ -881,6 +908,7 @@ struct Poses<'a, X, F> {
     bound: PoseBound,
 }
 
+#[cfg(any(target_arch = "x86_64", test))]
 impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Poses<'_, X, F> {
     #[inline(always)]
     fn len(&self) -> usize {
@@ -899,6 +927,7 @@ impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Poses<'_, X, F> {
 /// [`Poses`]' work for poses `lo..hi`, `V::WIDTH` per step: offsets and
 /// headings gathered into lanes, the length bound or (`WORDS`) the bound
 /// raised to the six-word bound times `scale`, the lanes stored.
+#[cfg(any(target_arch = "x86_64", test))]
 #[inline(always)]
 fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bool>(
     b: &mut Poses<'_, X, F>,
