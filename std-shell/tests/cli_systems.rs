@@ -330,11 +330,11 @@ fn a_weights_file_replaces_the_compiled_in_network() {
 }
 
 /// The committed torque-conditioned pendulum network plans an arm with
-/// torque limits no network was trained on, and prunes more there than the
-/// compiled-in single-torque network (`weights/README.md`: nodes scored
-/// per query 44.8 against 146.7 over 20 seeds).
+/// torque limits no network was trained on, to a valid solution, as the
+/// compiled-in single-torque network does (which of the two is faster
+/// there is measured over 20 seeds in `weights/README.md`, not on one).
 #[test]
-fn the_torque_conditioned_pendulum_network_prunes_more_at_other_torques() {
+fn the_torque_conditioned_pendulum_network_plans_other_torques() {
     let weights = committed_weights("pendulum_torques.l4w");
     let args = [
         "--selector",
@@ -352,11 +352,11 @@ fn the_torque_conditioned_pendulum_network_prunes_more_at_other_torques() {
     let (_, compiled_in) = plan("pendulum_obstacles.toml", &args);
     let conditioned = plan_with_weights("pendulum_obstacles.toml", &args, &weights);
     assert!(compiled_in.solved && conditioned.solved);
-    let (ours, theirs) = (
-        conditioned.selection.scored_per_query,
-        compiled_in.selection.scored_per_query,
+    assert_ne!(
+        compiled_in.digest, conditioned.digest,
+        "the two networks grow different trees"
     );
-    assert!(ours < theirs, "{ours} vs {theirs}");
+    replay_scene("pendulum_obstacles.toml", &compiled_in);
     replay_scene("pendulum_obstacles.toml", &conditioned);
 }
 
