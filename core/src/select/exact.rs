@@ -170,6 +170,18 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds);
     }
 
+    fn refine_bounds_below(
+        &self,
+        car: &DubinsCar,
+        from: &[[f32; 3]],
+        prepared: &[Prepared],
+        to: &PreparedState<[f32; 3]>,
+        bounds: &mut [f32],
+        limit: f32,
+    ) {
+        car.refine_time_lower_bounds_below(from, prepared, &to.state, &to.prepared, bounds, limit);
+    }
+
     fn lower_bound_prepared(
         &self,
         car: &DubinsCar,

@@ -807,12 +807,16 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                     }
                 }
             }
-            self.scorer.refine_bounds(
+            // Without cost in the rule the slots are compared with `limit`
+            // as they are, so a raised bound above it need not be exact;
+            // with cost, `limit` bounds the rule's value, not the bound.
+            self.scorer.refine_bounds_below(
                 self.system,
                 &b.states[..n],
                 &b.prepared[..n],
                 &self.target,
                 &mut b.scores[..n],
+                if COST { f32::INFINITY } else { limit },
             );
             let mut m = 0;
             for i in 0..n {

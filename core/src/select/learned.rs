@@ -251,6 +251,25 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         system.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds);
     }
 
+    fn refine_bounds_below(
+        &self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        bounds: &mut [f32],
+        limit: f32,
+    ) {
+        system.refine_time_lower_bounds_below(
+            from,
+            prepared,
+            &to.state,
+            &to.prepared,
+            bounds,
+            limit,
+        );
+    }
+
     fn batch_hint(&self) -> usize {
         self.batch.max(1)
     }

@@ -185,6 +185,23 @@ pub trait TransitionScorer<S: System> {
     ) {
     }
 
+    /// [`TransitionScorer::refine_bounds`] where only the raised bounds at
+    /// most `limit` are needed: those get exactly its bits, every other one
+    /// some value `> limit` (see
+    /// [`System::refine_time_lower_bounds_below`]). The default raises
+    /// every bound.
+    fn refine_bounds_below(
+        &self,
+        system: &S,
+        from: &[S::State],
+        prepared: &[Prepared],
+        to: &PreparedState<S::State>,
+        bounds: &mut [f32],
+        _limit: f32,
+    ) {
+        self.refine_bounds(system, from, prepared, to, bounds);
+    }
+
     /// [`TransitionScorer::score_prepared`] of candidates whose
     /// [`TransitionScorer::lower_bounds_prepared`], raised by
     /// [`TransitionScorer::refine_bounds`], the caller already

@@ -337,6 +337,33 @@ impl System for DubinsCar {
         });
     }
 
+    /// [`System::refine_time_lower_bounds`], skipping the words that can
+    /// only show a bound to exceed `limit` where the bound runs one pose at
+    /// a time (targets without SIMD registers; see `dubins_words`).
+    fn refine_time_lower_bounds_below(
+        &self,
+        from: &[[f32; 3]],
+        pf: &[Prepared],
+        to: &[f32; 3],
+        pt: &Prepared,
+        bounds: &mut [f32],
+        limit: f32,
+    ) {
+        let rho = 1.0 / self.params.turn_rate;
+        let scale = 1.0 / self.params.speed_max;
+        raise_to_words_below(
+            from,
+            pf,
+            [to[0], to[1]],
+            pt,
+            rho,
+            scale,
+            bounds,
+            limit,
+            |x| [x[0], x[1]],
+        );
+    }
+
     /// [`length_lower_bounds`] over `v_max`.
     fn time_lower_bounds_prepared(
         &self,
@@ -1010,28 +1037,78 @@ pub(crate) fn raise_to_words_of<X>(
     // time through one out-of-line copy of the bound keeps the code small
     // (the same bits per pose).
     #[cfg(not(target_arch = "x86_64"))]
+    raise_one_by_one(from, pf, to, pt, rho, scale, out, f32::INFINITY, xy);
+}
+
+/// [`raise_to_words_of`] for a caller that needs only the raised bounds at
+/// most `limit` (the contract of
+/// [`System::refine_time_lower_bounds_below`]): one pose at a time, the
+/// words that can only show a bound to exceed `limit` are left out
+/// ([`words_lower_bound_below`](super::dubins_words::words_lower_bound_below));
+/// on x86-64 every bound is raised as by [`raise_to_words_of`].
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn raise_to_words_below<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    scale: f32,
+    out: &mut [f32],
+    limit: f32,
+    xy: impl Fn(&X) -> [f32; 2],
+) {
+    #[cfg(target_arch = "x86_64")]
     {
-        let inv = 1.0 / rho;
-        for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
-            let q = xy(x);
-            let l = words_lower_bound_scalar(
-                (to[0] - q[0]) * inv,
-                (to[1] - q[1]) * inv,
-                p[0],
-                p[1],
-                pt[0],
-                pt[1],
-            );
-            *o = raise(*o, l, rho * scale);
-        }
+        let _ = limit;
+        raise_to_words_of(from, pf, to, pt, rho, scale, out, xy);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let cap = super::dubins_words::words_cap(limit, rho * scale);
+        raise_one_by_one(from, pf, to, pt, rho, scale, out, cap, xy);
+    }
+}
+
+/// The six-word raise one pose at a time, leaving out the words whose
+/// pieces reach the length `cap` (`+∞`: none).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn raise_one_by_one<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    scale: f32,
+    out: &mut [f32],
+    cap: f32,
+    xy: impl Fn(&X) -> [f32; 2],
+) {
+    let inv = 1.0 / rho;
+    for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
+        let q = xy(x);
+        let l = words_lower_bound_scalar(
+            (to[0] - q[0]) * inv,
+            (to[1] - q[1]) * inv,
+            p[0],
+            p[1],
+            pt[0],
+            pt[1],
+            cap,
+        );
+        *o = raise(*o, l, rho * scale);
     }
 }
 
 /// The six-word bound of one pose, out of line (see [`raise_to_words_of`]).
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(never)]
-fn words_lower_bound_scalar(dx: f32, dy: f32, ca: f32, sa: f32, cb: f32, sb: f32) -> f32 {
-    super::dubins_words::words_lower_bound_skipping(dx, dy, ca, sa, cb, sb)
+#[allow(clippy::too_many_arguments)]
+fn words_lower_bound_scalar(dx: f32, dy: f32, ca: f32, sa: f32, cb: f32, sb: f32, cap: f32) -> f32 {
+    super::dubins_words::words_lower_bound_below(dx, dy, ca, sa, cb, sb, cap)
 }
 
 /// The body of [`length_lower_bound`], from the offset `(dx, dy)` of `b`

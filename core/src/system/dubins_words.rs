@@ -141,22 +141,36 @@ pub(crate) fn words_lower_bound_lanes<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: 
 /// are taken. The tests compare the two on millions of pairs, non-finite
 /// ones included. For a target without SIMD registers, where the lanes form
 /// runs on one lane anyway.
+///
+/// It also leaves out every word whose pieces so far reach `cap` (`+∞`:
+/// none): the result is exact where the least word is below `cap` (none
+/// of its pieces reaches `cap`), and otherwise at least the exact one. With
+/// `cap` from [`words_cap`], a raised bound at most the search's limit is
+/// therefore exact, and every other one stays above the limit
+/// ([`crate::system::System::refine_time_lower_bounds_below`]): if the
+/// least word `m` maps to at most the limit then `m < cap`, so it is not
+/// left out; if it maps above, the result, at least `m`, maps above too
+/// (the margins and the scaling are non-decreasing).
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
-pub(crate) fn words_lower_bound_skipping(
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn words_lower_bound_below(
     dx: f32,
     dy: f32,
     ca: f32,
     sa: f32,
     cb: f32,
     sb: f32,
+    cap: f32,
 ) -> f32 {
+    // What a word's pieces must stay below to be built on.
+    let bar = |best: f32| if best < cap { best } else { cap };
     let k = Chord::new(dx, dy, ca, sa, cb, sb);
     // LSL and RSR always exist: the one with the shorter straight first.
     let (lsl, rsr) = (k.lsl_start(), k.rsr_start());
     // A CSC word's first arc and straight, then its last arc only if the
     // first two are below the best so far.
     let lower = |best: f32, (head, tail): (f32, LastArc<f32>)| {
-        if head < best {
+        if head < bar(best) {
             best.min(tail.add_to(head))
         } else {
             best
@@ -165,21 +179,21 @@ pub(crate) fn words_lower_bound_skipping(
     let mut best = f32::INFINITY;
     if lsl.2 <= rsr.2 {
         best = lower(best, k.lsl_head(lsl));
-        if rsr.2 < best {
+        if rsr.2 < bar(best) {
             best = lower(best, k.rsr_head(rsr));
         }
     } else {
         best = lower(best, k.rsr_head(rsr));
-        if lsl.2 < best {
+        if lsl.2 < bar(best) {
             best = lower(best, k.lsl_head(lsl));
         }
     }
     let (lsr, exists) = k.lsr_start();
-    if exists && lsr.3 < best {
+    if exists && lsr.3 < bar(best) {
         best = lower(best, k.lsr_head(lsr));
     }
     let (rsl, exists) = k.rsl_start();
-    if exists && rsl.3 < best {
+    if exists && rsl.3 < bar(best) {
         best = lower(best, k.rsl_head(rsl));
     }
     // A CCC word's middle arc only where the word may exist, its first arc
@@ -191,7 +205,7 @@ pub(crate) fn words_lower_bound_skipping(
             return best;
         };
         let start = Chord::ccc_start(cosine, eacos);
-        if start.0 - start.1 >= best {
+        if start.0 - start.1 >= bar(best) {
             return best;
         }
         let (head, tail) = if lrl {
@@ -199,7 +213,7 @@ pub(crate) fn words_lower_bound_skipping(
         } else {
             k.rlr_head(start)
         };
-        if head >= best {
+        if head >= bar(best) {
             return best;
         }
         let (ab, eab) = *ab.get_or_insert_with(|| k.heading_change());
@@ -208,6 +222,29 @@ pub(crate) fn words_lower_bound_skipping(
     best = ccc(best, k.rlr_cosine(), false);
     best = ccc(best, k.lrl_cosine(), true);
     finish(best)
+}
+
+/// The least length `cap` found (from `limit / k` up, in a few steps) such
+/// that a six-word bound of at least `cap`, scaled by `k` as the raise
+/// scales it, exceeds `limit`, so that any larger one does too (the margins
+/// of [`finish`] and the product round monotonically); `+∞` (nothing is
+/// left out) for a limit or scale that is not finite and positive.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+pub(crate) fn words_cap(limit: f32, k: f32) -> f32 {
+    if !(limit.is_finite() && k.is_finite() && k > 0.0) {
+        return f32::INFINITY;
+    }
+    let mut x = ((limit / k).max(0.0) + 4.0 * PI * 1e-5) / (1.0 - 1e-5);
+    for _ in 0..16 {
+        if !x.is_finite() {
+            break;
+        }
+        if finish(x) * k > limit {
+            return x;
+        }
+        x = x * (1.0 + 1e-6) + 1e-6;
+    }
+    f32::INFINITY
 }
 
 /// The minimum over the words, less the relative and absolute margins
@@ -725,7 +762,7 @@ mod tests {
         for i in 0..2_000_000 {
             let [dx, dy, ca, sa, cb, sb] = pairs(&mut rng, i);
             let all = words_lower_bound_lanes::<f32>(dx, dy, ca, sa, cb, sb);
-            let skipping = words_lower_bound_skipping(dx, dy, ca, sa, cb, sb);
+            let skipping = words_lower_bound_below(dx, dy, ca, sa, cb, sb, f32::INFINITY);
             assert_eq!(
                 all.to_bits(),
                 skipping.to_bits(),
@@ -733,6 +770,57 @@ mod tests {
                 [dx, dy, ca, sa, cb, sb]
             );
         }
+    }
+
+    /// The contract of the capped form: with the cap of a limit, a raised
+    /// bound at most the limit has the exact bits, every other one stays
+    /// above the limit; and the cap does leave words out.
+    #[test]
+    fn a_capped_bound_is_exact_up_to_the_limit_and_above_it_otherwise() {
+        let mut rng = Rng::seed(33);
+        let (mut exact_kept, mut dropped, mut changed) = (0, 0, 0);
+        for i in 0..1_000_000 {
+            let [dx, dy, ca, sa, cb, sb] = pairs(&mut rng, i);
+            let k = rng.range(0.1, 2.0);
+            let exact = words_lower_bound_lanes::<f32>(dx, dy, ca, sa, cb, sb);
+            let cur = if i % 3 == 0 {
+                0.0
+            } else {
+                exact * k * rng.range(0.5, 1.1)
+            };
+            let raise = |l: f32| Lanes::max(l * k, cur);
+            let limit = match i % 7 {
+                0 => f32::INFINITY,
+                1 => f32::NAN,
+                2 => -1.0,
+                _ => raise(exact) * rng.range(0.5, 1.5),
+            };
+            let cap = words_cap(limit, k);
+            let capped = words_lower_bound_below(dx, dy, ca, sa, cb, sb, cap);
+            let (want, got) = (raise(exact), raise(capped));
+            if want <= limit || !limit.is_finite() {
+                assert_eq!(
+                    want.to_bits(),
+                    got.to_bits(),
+                    "pair {i}: limit {limit}, cap {cap}"
+                );
+                exact_kept += 1;
+            } else {
+                assert!(got > limit, "pair {i}: {got} not above {limit} ({want})");
+                dropped += 1;
+            }
+            if capped.to_bits() != exact.to_bits() {
+                changed += 1;
+            }
+        }
+        assert!(
+            exact_kept > 100_000 && dropped > 100_000,
+            "{exact_kept} / {dropped}"
+        );
+        assert!(
+            changed > 10_000,
+            "the cap left out words in {changed} pairs only"
+        );
     }
 
     #[test]

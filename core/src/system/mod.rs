@@ -214,6 +214,24 @@ pub trait System {
     ) {
     }
 
+    /// [`System::refine_time_lower_bounds`] for a caller that only needs
+    /// the raised bounds that are at most `limit` (a bounded search drops
+    /// the rest): each `bounds[i]` whose raised bound is `≤ limit` gets
+    /// exactly that bound's bits, every other one some value `> limit`, so
+    /// that work which can only show a bound to be above `limit` may be
+    /// skipped. The default raises every bound.
+    fn refine_time_lower_bounds_below(
+        &self,
+        from: &[Self::State],
+        pf: &[Prepared],
+        to: &Self::State,
+        pt: &Prepared,
+        bounds: &mut [f32],
+        _limit: f32,
+    ) {
+        self.refine_time_lower_bounds(from, pf, to, pt, bounds);
+    }
+
     /// A lower bound on the time from `x` to any state of `goal` (0 inside
     /// it). Planners that prune by cost-to-come plus cost-to-go
     /// (Anytime-RRT, AO-RRT, SST, AO-EST) add it to a node's cost; it must
