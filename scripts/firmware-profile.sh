@@ -6,7 +6,7 @@
 # after) and prints the instructions per query of each function in the
 # learned bounded search with the prepared cache (`scripts/firmware-profile.py`).
 #
-#   scripts/firmware-profile.sh [m4f|m3]      (default m4f; ~2 min, m3 ~6 min)
+#   scripts/firmware-profile.sh [m4f|m3]      (default m4f; ~3 min, m3 ~10 min: its soft-float calls dominate)
 #
 # Needs what tests/firmware/run.sh needs, and python3.
 set -euo pipefail

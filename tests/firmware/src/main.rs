@@ -223,9 +223,12 @@ fn main() -> ! {
 
     // The stack's high-water mark over everything before the latest paint.
     let mut peak = stack_peak();
-    // `probes-only` (scripts/firmware-profile.sh) skips the demo runs.
+    // `probes-only` (scripts/firmware-profile.sh) skips the demo runs; the
+    // count is opaque to the compiler, so that the image keeps the normal
+    // build's code and frames (with the loop compiled out, the Cortex-M3's
+    // selection probes overflowed its stack).
     let runs = if cfg!(feature = "probes-only") {
-        &DEMO_RUNS[..0]
+        &DEMO_RUNS[..core::hint::black_box(0)]
     } else {
         &DEMO_RUNS[..]
     };
@@ -268,7 +271,7 @@ fn main() -> ! {
     peak = peak.max(stack_peak());
     paint_free_stack();
     const EVALS: u32 = if cfg!(feature = "probes-only") {
-        1
+        NETWORK_PROBE_BATCH as u32
     } else {
         200
     };
