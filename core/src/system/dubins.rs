@@ -330,11 +330,7 @@ impl System for DubinsCar {
         pt: &Prepared,
         bounds: &mut [f32],
     ) {
-        let rho = 1.0 / self.params.turn_rate;
-        let scale = 1.0 / self.params.speed_max;
-        raise_to_words_of(from, pf, [to[0], to[1]], pt, rho, scale, bounds, |x| {
-            [x[0], x[1]]
-        });
+        self.refine_time_lower_bounds_below(from, pf, to, pt, bounds, f32::INFINITY);
     }
 
     /// [`System::refine_time_lower_bounds`], skipping the words that can
@@ -351,7 +347,7 @@ impl System for DubinsCar {
     ) {
         let rho = 1.0 / self.params.turn_rate;
         let scale = 1.0 / self.params.speed_max;
-        raise_to_words_below(
+        raise_to_words_of(
             from,
             pf,
             [to[0], to[1]],
@@ -1009,46 +1005,17 @@ fn raise<V: Lanes>(cur: V, l: V, k: f32) -> V {
 /// ([`dubins_words`](super::dubins_words)) of the pose `(xy(from[i]),
 /// heading)` (cosine and sine the first two of `pf[i]`) to `to` (`pt`),
 /// scaled by `scale` (`1/v_max` for a time): the same bits per pose
-/// through four lanes, or eight on x86-64 CPUs with AVX2.
+/// through eight lanes on x86-64 CPUs with AVX2, four otherwise, or one
+/// pose at a time on targets without SIMD registers. Only the raised
+/// bounds at most `limit` are needed (the contract of
+/// [`System::refine_time_lower_bounds_below`]; `+∞`: all of them): one
+/// pose at a time, the words that can only show a bound to exceed `limit`
+/// are left out
+/// ([`words_lower_bound_below`](super::dubins_words::words_lower_bound_below));
+/// on x86-64 every bound is raised.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn raise_to_words_of<X>(
-    from: &[X],
-    pf: &[Prepared],
-    to: [f32; 2],
-    pt: &Prepared,
-    rho: f32,
-    scale: f32,
-    out: &mut [f32],
-    xy: impl Fn(&X) -> [f32; 2],
-) {
-    #[cfg(target_arch = "x86_64")]
-    run_lanes(&mut Poses {
-        from,
-        pf,
-        to,
-        pt,
-        rho,
-        out,
-        xy: &xy,
-        bound: PoseBound::Words { scale },
-    });
-    // Without SIMD registers four lanes are four scalars: one pose at a
-    // time through one out-of-line copy of the bound keeps the code small
-    // (the same bits per pose).
-    #[cfg(not(target_arch = "x86_64"))]
-    raise_one_by_one(from, pf, to, pt, rho, scale, out, f32::INFINITY, xy);
-}
-
-/// [`raise_to_words_of`] for a caller that needs only the raised bounds at
-/// most `limit` (the contract of
-/// [`System::refine_time_lower_bounds_below`]): one pose at a time, the
-/// words that can only show a bound to exceed `limit` are left out
-/// ([`words_lower_bound_below`](super::dubins_words::words_lower_bound_below));
-/// on x86-64 every bound is raised as by [`raise_to_words_of`].
-#[inline]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn raise_to_words_below<X>(
     from: &[X],
     pf: &[Prepared],
     to: [f32; 2],
@@ -1062,8 +1029,20 @@ pub(crate) fn raise_to_words_below<X>(
     #[cfg(target_arch = "x86_64")]
     {
         let _ = limit;
-        raise_to_words_of(from, pf, to, pt, rho, scale, out, xy);
+        run_lanes(&mut Poses {
+            from,
+            pf,
+            to,
+            pt,
+            rho,
+            out,
+            xy: &xy,
+            bound: PoseBound::Words { scale },
+        });
     }
+    // Without SIMD registers four lanes are four scalars: one pose at a
+    // time through one out-of-line copy of the bound keeps the code small
+    // (the same bits per pose).
     #[cfg(not(target_arch = "x86_64"))]
     {
         let cap = super::dubins_words::words_cap(limit, rho * scale);

@@ -697,6 +697,7 @@ mod tests {
                 rho,
                 0.5,
                 &mut out,
+                f32::INFINITY,
                 |x| [x[0], x[1]],
             );
             for k in 0..n {
