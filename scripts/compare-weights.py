@@ -12,7 +12,9 @@ planner and selector the runs solved, the median time to first solution,
 iterations and µs per iteration, the nodes scored per query, and the
 Euclidean median time over this one (> 1: faster). The three runs of a
 seed follow each other, so load on the machine affects them alike.
-L4KDE names the binary (default target/release/l4kde).
+L4KDE names the binary (default target/release/l4kde); FIRST_SEED, the
+first seed (default 1: seeds FIRST_SEED..FIRST_SEED + SEEDS - 1), so that
+a network can be chosen on one set of seeds and reported on another.
 """
 import json
 import os
@@ -24,6 +26,7 @@ import tempfile
 if len(sys.argv) < 3:
     sys.exit(__doc__)
 binary = os.environ.get("L4KDE", "target/release/l4kde")
+first_seed = int(os.environ.get("FIRST_SEED", "1"))
 scene, weights = sys.argv[1], sys.argv[2]
 rest = sys.argv[3:]
 seeds = 20
@@ -50,14 +53,14 @@ def time_to_solution(r):
     return r["time_to_solution_s"] if r["solved"] else float("inf")
 
 
-print(f"`{' '.join(['compare-weights.py', scene, weights, str(seeds)] + rest)}`")
+print(f"`{' '.join(['compare-weights.py', scene, weights, str(seeds)] + rest)}` (seeds {first_seed}..{first_seed + seeds - 1})")
 print()
 print("| planner | selector | solved | median time (s) | median iterations "
       "| median µs/iteration | scored/query | Euclidean / this time |")
 print("|---|---|---|---:|---:|---:|---:|---:|")
 for planner in planners:
     runs = {name: [] for name, _ in selectors}
-    for seed in range(1, seeds + 1):
+    for seed in range(first_seed, first_seed + seeds):
         for name, args in selectors:
             runs[name].append(run(planner, seed, args))
     base = st.median(time_to_solution(r) for r in runs["euclidean"])

@@ -289,8 +289,8 @@ fn learned_and_exact_selectors_plan_the_car() {
 
 #[test]
 fn learned_selector_plans_the_trailer_with_its_compiled_in_network() {
-    // Seed 6 solves at iteration 1 023 with the committed network (seeds
-    // 3, 4, 5, 7 and 8 within 3 900; 1 and 2 need more than 5 000).
+    // Seed 10 solves at iteration 1 533 with the committed network (seeds
+    // 1, 2, 3, 4, 5, 7 and 8 within 4 000; 6 and 9 need more than 5 000).
     let (json, r) = plan(
         "trailer_walls.toml",
         &[
@@ -299,7 +299,7 @@ fn learned_selector_plans_the_trailer_with_its_compiled_in_network() {
             "--selector",
             "learned",
             "--seed",
-            "6",
+            "10",
             "--max-iterations",
             "5000",
             "--first-solution",
