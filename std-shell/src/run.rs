@@ -382,7 +382,7 @@ macro_rules! plain_shell_system {
     };
 }
 
-// Trained on planner-tree labels (see `weights/README.md`).
+// Trained on lattice-search labels over Ω (see `weights/README.md`).
 plain_shell_system!(Trailer, embedded!(trailer));
 
 /// The wall-clock [`Monitor`]: stops at a time or iteration limit and
