@@ -96,6 +96,7 @@ fn check_lower_bound<S: System>(sys: &S, tree: &Tree<'_, S::State, S::Control>) 
                 &node.state,
                 &sys.prepare(&node.state),
                 &mut refined,
+                f32::INFINITY,
             );
             assert!(refined[0] >= lb);
             assert!(

@@ -132,7 +132,7 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         // The clamps first (the bound, raised to the six-word bound), four
         // or eight lanes at a time, then the Dubins lengths.
         car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
-        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, out);
+        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, out, f32::INFINITY);
         for (o, x) in out.iter_mut().zip(from) {
             *o = dubins_time_above(car, x, &to.state, *o);
         }
@@ -166,20 +166,9 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         prepared: &[Prepared],
         to: &PreparedState<[f32; 3]>,
         bounds: &mut [f32],
-    ) {
-        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds);
-    }
-
-    fn refine_bounds_below(
-        &self,
-        car: &DubinsCar,
-        from: &[[f32; 3]],
-        prepared: &[Prepared],
-        to: &PreparedState<[f32; 3]>,
-        bounds: &mut [f32],
         limit: f32,
     ) {
-        car.refine_time_lower_bounds_below(from, prepared, &to.state, &to.prepared, bounds, limit);
+        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds, limit);
     }
 
     fn lower_bound_prepared(

@@ -708,6 +708,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                     &scratch.leaf_prepared[..k],
                     &self.target,
                     &mut scratch.leaf_bounds[..k],
+                    f32::INFINITY,
                 );
             }
             for j in 0..k {
@@ -810,7 +811,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             // Without cost in the rule the slots are compared with `limit`
             // as they are, so a raised bound above it need not be exact;
             // with cost, `limit` bounds the rule's value, not the bound.
-            self.scorer.refine_bounds_below(
+            self.scorer.refine_bounds(
                 self.system,
                 &b.states[..n],
                 &b.prepared[..n],

@@ -139,6 +139,7 @@ impl<'w> LearnedScorer<'w> {
                     &to.state,
                     &to.prepared,
                     &mut lb[..n],
+                    f32::INFINITY,
                 );
             }
             if usable {
@@ -247,27 +248,9 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         prepared: &[Prepared],
         to: &PreparedState<S::State>,
         bounds: &mut [f32],
-    ) {
-        system.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds);
-    }
-
-    fn refine_bounds_below(
-        &self,
-        system: &S,
-        from: &[S::State],
-        prepared: &[Prepared],
-        to: &PreparedState<S::State>,
-        bounds: &mut [f32],
         limit: f32,
     ) {
-        system.refine_time_lower_bounds_below(
-            from,
-            prepared,
-            &to.state,
-            &to.prepared,
-            bounds,
-            limit,
-        );
+        system.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds, limit);
     }
 
     fn batch_hint(&self) -> usize {
@@ -348,6 +331,7 @@ mod tests {
                 &[car.prepare(x)],
                 &target,
                 &mut raised,
+                f32::INFINITY,
             );
             assert!(raised[0] >= lb);
             assert_eq!(s.to_bits(), raw.max(raised[0]).to_bits());

@@ -173,8 +173,10 @@ pub trait TransitionScorer<S: System> {
     /// of `from[i]`, to a tighter lower bound of its score that costs more
     /// (for example [`System::refine_time_lower_bounds`]): what a bounded
     /// search computes only for the candidates it is about to score, to
-    /// skip those that cannot win. The same bits for the same inputs; the
-    /// default leaves the bounds as they are.
+    /// skip those that cannot win. Only the raised bounds at most `limit`
+    /// are needed: those get exactly their bits (the same for the same
+    /// inputs), every other one some value `> limit` (`f32::INFINITY`:
+    /// every bound exact). The default leaves the bounds as they are.
     fn refine_bounds(
         &self,
         _system: &S,
@@ -182,24 +184,8 @@ pub trait TransitionScorer<S: System> {
         _prepared: &[Prepared],
         _to: &PreparedState<S::State>,
         _bounds: &mut [f32],
-    ) {
-    }
-
-    /// [`TransitionScorer::refine_bounds`] where only the raised bounds at
-    /// most `limit` are needed: those get exactly its bits, every other one
-    /// some value `> limit` (see
-    /// [`System::refine_time_lower_bounds_below`]). The default raises
-    /// every bound.
-    fn refine_bounds_below(
-        &self,
-        system: &S,
-        from: &[S::State],
-        prepared: &[Prepared],
-        to: &PreparedState<S::State>,
-        bounds: &mut [f32],
         _limit: f32,
     ) {
-        self.refine_bounds(system, from, prepared, to, bounds);
     }
 
     /// [`TransitionScorer::score_prepared`] of candidates whose

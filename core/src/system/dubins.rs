@@ -321,22 +321,11 @@ impl System for DubinsCar {
         true
     }
 
-    /// Each bound raised to the six-word bound over `v_max`.
+    /// Each bound raised to the six-word bound over `v_max`, skipping the
+    /// words that can only show a bound to exceed `limit` where the bound
+    /// runs one pose at a time (targets without SIMD registers; see
+    /// `dubins_words`).
     fn refine_time_lower_bounds(
-        &self,
-        from: &[[f32; 3]],
-        pf: &[Prepared],
-        to: &[f32; 3],
-        pt: &Prepared,
-        bounds: &mut [f32],
-    ) {
-        self.refine_time_lower_bounds_below(from, pf, to, pt, bounds, f32::INFINITY);
-    }
-
-    /// [`System::refine_time_lower_bounds`], skipping the words that can
-    /// only show a bound to exceed `limit` where the bound runs one pose at
-    /// a time (targets without SIMD registers; see `dubins_words`).
-    fn refine_time_lower_bounds_below(
         &self,
         from: &[[f32; 3]],
         pf: &[Prepared],
@@ -1008,7 +997,7 @@ fn raise<V: Lanes>(cur: V, l: V, k: f32) -> V {
 /// through eight lanes on x86-64 CPUs with AVX2, four otherwise, or one
 /// pose at a time on targets without SIMD registers. Only the raised
 /// bounds at most `limit` are needed (the contract of
-/// [`System::refine_time_lower_bounds_below`]; `+∞`: all of them): one
+/// [`System::refine_time_lower_bounds`]; `+∞`: all of them): one
 /// pose at a time, the words that can only show a bound to exceed `limit`
 /// are left out
 /// ([`words_lower_bound_below`](super::dubins_words::words_lower_bound_below));
@@ -1043,42 +1032,24 @@ pub(crate) fn raise_to_words_of<X>(
     // Without SIMD registers four lanes are four scalars: one pose at a
     // time through one out-of-line copy of the bound keeps the code small
     // (the same bits per pose).
+    // The words whose pieces reach the length `cap` (`+∞`: none) are left out.
     #[cfg(not(target_arch = "x86_64"))]
     {
         let cap = super::dubins_words::words_cap(limit, rho * scale);
-        raise_one_by_one(from, pf, to, pt, rho, scale, out, cap, xy);
-    }
-}
-
-/// The six-word raise one pose at a time, leaving out the words whose
-/// pieces reach the length `cap` (`+∞`: none).
-#[cfg(not(target_arch = "x86_64"))]
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn raise_one_by_one<X>(
-    from: &[X],
-    pf: &[Prepared],
-    to: [f32; 2],
-    pt: &Prepared,
-    rho: f32,
-    scale: f32,
-    out: &mut [f32],
-    cap: f32,
-    xy: impl Fn(&X) -> [f32; 2],
-) {
-    let inv = 1.0 / rho;
-    for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
-        let q = xy(x);
-        let l = words_lower_bound_scalar(
-            (to[0] - q[0]) * inv,
-            (to[1] - q[1]) * inv,
-            p[0],
-            p[1],
-            pt[0],
-            pt[1],
-            cap,
-        );
-        *o = raise(*o, l, rho * scale);
+        let inv = 1.0 / rho;
+        for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
+            let q = xy(x);
+            let l = words_lower_bound_scalar(
+                (to[0] - q[0]) * inv,
+                (to[1] - q[1]) * inv,
+                p[0],
+                p[1],
+                pt[0],
+                pt[1],
+                cap,
+            );
+            *o = raise(*o, l, rho * scale);
+        }
     }
 }
 

@@ -147,7 +147,7 @@ pub(crate) fn words_lower_bound_lanes<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: 
 /// of its pieces reaches `cap`), and otherwise at least the exact one. With
 /// `cap` from [`words_cap`], a raised bound at most the search's limit is
 /// therefore exact, and every other one stays above the limit
-/// ([`crate::system::System::refine_time_lower_bounds_below`]): if the
+/// ([`crate::system::System::refine_time_lower_bounds`]): if the
 /// least word `m` maps to at most the limit then `m < cap`, so it is not
 /// left out; if it maps above, the result, at least `m`, maps above too
 /// (the margins and the scaling are non-decreasing).

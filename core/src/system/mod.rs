@@ -204,6 +204,13 @@ pub trait System {
     /// the same bound, state and target), never below the bound it was
     /// given and still a lower bound on the true time. The default leaves
     /// the bounds as they are.
+    ///
+    /// A caller that only needs the raised bounds at most `limit` (a
+    /// bounded search drops the rest) passes that limit: each `bounds[i]`
+    /// whose raised bound is `≤ limit` gets exactly that bound's bits,
+    /// every other one some value `> limit`, so that work which can only
+    /// show a bound to be above `limit` may be skipped; with
+    /// `f32::INFINITY` every bound is exact.
     fn refine_time_lower_bounds(
         &self,
         _from: &[Self::State],
@@ -211,25 +218,8 @@ pub trait System {
         _to: &Self::State,
         _pt: &Prepared,
         _bounds: &mut [f32],
-    ) {
-    }
-
-    /// [`System::refine_time_lower_bounds`] for a caller that only needs
-    /// the raised bounds that are at most `limit` (a bounded search drops
-    /// the rest): each `bounds[i]` whose raised bound is `≤ limit` gets
-    /// exactly that bound's bits, every other one some value `> limit`, so
-    /// that work which can only show a bound to be above `limit` may be
-    /// skipped. The default raises every bound.
-    fn refine_time_lower_bounds_below(
-        &self,
-        from: &[Self::State],
-        pf: &[Prepared],
-        to: &Self::State,
-        pt: &Prepared,
-        bounds: &mut [f32],
         _limit: f32,
     ) {
-        self.refine_time_lower_bounds(from, pf, to, pt, bounds);
     }
 
     /// A lower bound on the time from `x` to any state of `goal` (0 inside
