@@ -233,7 +233,7 @@ where
     let pf: Vec<_> = from.iter().map(|x| sys.prepare(x)).collect();
     let pt = sys.prepare(to);
     let mut out = vec![f32::NAN; from.len()];
-    sys.time_lower_bounds_prepared(from, &pf, to, &pt, &mut out);
+    sys.time_lower_bounds_prepared(from, &pf, to, &pt, &mut out, f32::INFINITY);
     for ((x, p), o) in from.iter().zip(&pf).zip(&out) {
         let single = sys.time_lower_bound_prepared(x, p, to, &pt);
         assert_eq!(o.to_bits(), single.to_bits(), "{x:?} → {to:?}");

@@ -131,7 +131,7 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
     ) {
         // The clamps first (the bound, raised to the six-word bound), four
         // or eight lanes at a time, then the Dubins lengths.
-        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out, f32::INFINITY);
         car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, out, f32::INFINITY);
         for (o, x) in out.iter_mut().zip(from) {
             *o = dubins_time_above(car, x, &to.state, *o);
@@ -188,8 +188,9 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         prepared: &[Prepared],
         to: &PreparedState<[f32; 3]>,
         out: &mut [f32],
+        limit: f32,
     ) {
-        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out, limit);
     }
 
     fn lower_bound_box(&self, car: &DubinsCar, lo: &[f32; 3], hi: &[f32; 3], to: &[f32; 3]) -> f32 {

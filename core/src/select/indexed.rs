@@ -11,7 +11,12 @@
 //!    [`TransitionScorer::lower_bound_prepared`] on a node, and of the
 //!    cell's smallest or the node's cost-to-come), skipping nodes the
 //!    query's filters reject ([`Query::admits`]) and cells none of whose
-//!    nodes pass the cost filter;
+//!    nodes pass the cost filter. Without cost in the rule, a leaf's node
+//!    bounds are asked for with the search's current bound as their
+//!    `limit` ([`TransitionScorer::lower_bounds_prepared`]): a node whose
+//!    bound exceeds it is dropped whatever its exact value, so a scorer may
+//!    answer with a cheaper bound above the limit (the car's chord, one
+//!    pose at a time on the boards);
 //! 2. collect visited nodes into batches and score them with
 //!    [`TransitionScorer::score_prepared`], feeding every score to the
 //!    shared rule logic, [`Choice`]. The first batch holds
@@ -647,6 +652,12 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         let refine =
             COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
         let limit = if refine { self.bound() } else { f32::INFINITY };
+        // Without cost in the rule a node's key is its bound, and the
+        // search drops the nodes whose key exceeds the current bound
+        // (`bound()`, which never grows within a query): so a bound above
+        // it may be a cheaper, looser one, still above it. With cost the
+        // bounds are exact.
+        let bound_limit = if COST { f32::INFINITY } else { self.bound() };
         let scratch = &mut *self.scratch;
         for (chunk, outs) in ids.chunks(LEAF_BATCH).zip(out.chunks_mut(LEAF_BATCH)) {
             let mut k = 0;
@@ -673,6 +684,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                 &scratch.leaf_prepared[..k],
                 &self.target,
                 &mut scratch.leaf_bounds[..k],
+                bound_limit,
             );
             if refine && limit < f32::INFINITY {
                 // The rule weighs cost and something has been scored: the
@@ -801,6 +813,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
                     &b.prepared[..n],
                     &self.target,
                     &mut b.scores[..n],
+                    f32::INFINITY,
                 );
                 for s in &mut b.scores[..n] {
                     if s.is_nan() {

@@ -132,6 +132,7 @@ impl<'w> LearnedScorer<'w> {
                     &to.state,
                     &to.prepared,
                     &mut lb[..n],
+                    f32::INFINITY,
                 );
                 system.refine_time_lower_bounds(
                     &xs[..n],
@@ -230,8 +231,9 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         prepared: &[Prepared],
         to: &PreparedState<S::State>,
         out: &mut [f32],
+        limit: f32,
     ) {
-        system.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out);
+        system.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out, limit);
     }
 
     /// [`System::refines_bounds`](crate::system::System::refines_bounds).

@@ -221,7 +221,10 @@ pub trait TransitionScorer<S: System> {
 
     /// [`TransitionScorer::lower_bound_prepared`] of each `from[i]` into
     /// `out[i]` (below the shortest slice): the same bits, computed
-    /// together where that is faster. The default calls the single form.
+    /// together where that is faster, except that a bound above `limit`
+    /// may be any lower bound above `limit` (the contract of
+    /// [`System::time_lower_bounds_prepared`]; `f32::INFINITY`: all
+    /// exact). The default calls the single form.
     fn lower_bounds_prepared(
         &self,
         system: &S,
@@ -229,6 +232,7 @@ pub trait TransitionScorer<S: System> {
         prepared: &[Prepared],
         to: &PreparedState<S::State>,
         out: &mut [f32],
+        _limit: f32,
     ) {
         for ((o, x), p) in out.iter_mut().zip(from).zip(prepared) {
             *o = self.lower_bound_prepared(system, x, p, to);

@@ -357,13 +357,31 @@ impl System for DubinsCar {
         to: &[f32; 3],
         pt: &Prepared,
         out: &mut [f32],
+        limit: f32,
     ) {
         let rho = 1.0 / self.params.turn_rate;
-        length_lower_bounds(from, pf, to, pt, rho, out);
         let v = self.params.speed_max;
-        for o in out.iter_mut().take(from.len().min(pf.len())) {
-            *o /= v;
+        // Eight or four poses at a time in SIMD registers: all exact.
+        #[cfg(target_arch = "x86_64")]
+        {
+            let _ = limit;
+            length_lower_bounds(from, pf, to, pt, rho, out);
+            for o in out.iter_mut().take(from.len().min(pf.len())) {
+                *o /= v;
+            }
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        chord_first_time_bounds(
+            from,
+            pf,
+            to,
+            pt,
+            rho,
+            v,
+            out,
+            limit,
+            length_lower_bound_scalar,
+        );
     }
 
     fn goal_time_lower_bound(&self, goal: &PositionGoal, x: &[f32; 3]) -> f32 {
@@ -833,6 +851,46 @@ pub(crate) fn length_lower_bounds_of<X>(
     for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
         let q = xy(x);
         *o = length_lower_bound_scalar(to[0] - q[0], to[1] - q[1], p[0], p[1], pt[0], pt[1], rho);
+    }
+}
+
+/// The car's [`System::time_lower_bounds_prepared`] one pose at a time
+/// (targets without SIMD registers), `length` being the length bound of
+/// one pose from its offset, both headings' cosines and sines and `ρ`: a
+/// pose whose chord alone (`d` less a relative 10⁻⁶, below every path's
+/// length) already takes longer than `limit` keeps that cheaper bound,
+/// above `limit` as the trait's contract allows, and the others get
+/// `length / v` bit for bit. In a bounded search most of the nodes of an
+/// opened leaf that its bound drops are dropped by the chord (the
+/// Cortex-M4F's learned selection: 234 k → 181 k instructions).
+#[cfg(any(not(target_arch = "x86_64"), test))]
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn chord_first_time_bounds(
+    from: &[[f32; 3]],
+    pf: &[Prepared],
+    to: &[f32; 3],
+    pt: &Prepared,
+    rho: f32,
+    v: f32,
+    out: &mut [f32],
+    limit: f32,
+    length: impl Fn(f32, f32, f32, f32, f32, f32, f32) -> f32,
+) {
+    // Without a finite limit (a rule that weighs cost, or nothing scored
+    // yet) the chord could decide nothing: its square root (a library call
+    // without an FPU) is skipped.
+    let finite = limit < f32::INFINITY;
+    for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
+        let (dx, dy) = (to[0] - x[0], to[1] - x[1]);
+        if finite {
+            let chord = crate::math::sqrt(dx * dx + dy * dy) * (1.0 - 1e-6) / v;
+            if chord > limit {
+                *o = chord;
+                continue;
+            }
+        }
+        *o = length(dx, dy, p[0], p[1], pt[0], pt[1], rho) / v;
     }
 }
 
@@ -1351,6 +1409,90 @@ mod tests {
         .unwrap()
     }
 
+    /// `n` random poses within `reach` of the origin (in every seventh
+    /// round a third of them at special, non-finite or huge positions),
+    /// prepared, and a target pose near the origin, prepared.
+    fn random_poses<const N: usize>(
+        rng: &mut Rng,
+        round: usize,
+        reach: f32,
+        n: usize,
+    ) -> ([[f32; 3]; N], [Prepared; N], [f32; 3], Prepared) {
+        let special = [0.0, -0.0, 1e-30, 1e30, f32::NAN, f32::INFINITY, -1.0, 2.0];
+        let mut from = [[0.0f32; 3]; N];
+        let mut pf = [[0.0f32; 4]; N];
+        for (x, p) in from.iter_mut().zip(pf.iter_mut()).take(n) {
+            *x = if round.is_multiple_of(7) && rng.below(3) == 0 {
+                let (i, j) = (rng.below(8) as usize, rng.below(8) as usize);
+                [special[i], special[j], rng.range(-PI, PI)]
+            } else {
+                let r = rng.range(0.0, reach);
+                let a = rng.range(-PI, PI);
+                [r * cos(a), r * sin(a), rng.range(-PI, PI)]
+            };
+            *p = [cos(x[2]), sin(x[2]), 0.0, 0.0];
+        }
+        let to = [
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+            rng.range(-PI, PI),
+        ];
+        let pt = [cos(to[2]), sin(to[2]), 0.0, 0.0];
+        (from, pf, to, pt)
+    }
+
+    /// The one-pose-at-a-time bounds with a limit (what the boards run)
+    /// keep the contract of `System::time_lower_bounds_prepared`: a bound
+    /// at most `limit` has exactly the bits of the full bound, every other
+    /// one is above `limit` and at most the full bound; `+∞` and NaN
+    /// limits give every bound exact. Random poses at ρ = 0.5, 2 and 1/π,
+    /// limits around the bounds, special values.
+    #[test]
+    fn chord_first_bounds_keep_the_limit_contract() {
+        let mut rng = Rng::seed(29);
+        let mut chord_only = 0usize;
+        for round in 0..4_000 {
+            let rho = [0.5, 2.0, 1.0 / PI][round % 3];
+            let v = [1.0, 0.7, 3.0][round % 3];
+            let (from, pf, to, pt) = random_poses::<16>(&mut rng, round, 6.0 * rho, 16);
+            let full: [f32; 16] =
+                core::array::from_fn(|i| length_lower_bound(&from[i], &pf[i], &to, &pt, rho) / v);
+            let limit = match round % 5 {
+                0 => f32::INFINITY,
+                1 => f32::NAN,
+                _ => full[rng.below(16) as usize] * rng.range(0.5, 1.5),
+            };
+            let mut out = [0.0f32; 16];
+            chord_first_time_bounds(
+                &from,
+                &pf,
+                &to,
+                &pt,
+                rho,
+                v,
+                &mut out,
+                limit,
+                length_lower_bound_lane::<f32>,
+            );
+            for i in 0..16 {
+                let (o, f) = (out[i], full[i]);
+                if o.to_bits() != f.to_bits() {
+                    chord_only += 1;
+                    assert!(
+                        o > limit && o <= f,
+                        "{:?}: {o} vs {f}, limit {limit}",
+                        from[i]
+                    );
+                }
+                if limit.is_nan() || limit == f32::INFINITY || f <= limit {
+                    assert_eq!(o.to_bits(), f.to_bits(), "{:?}, limit {limit}", from[i]);
+                }
+            }
+        }
+        // The cheap bound does decide some poses (else the test proves nothing).
+        assert!(chord_only > 1_000, "{chord_only}");
+    }
+
     /// The node bound on eight lanes (AVX2, where the CPU has it), on four
     /// and on one give the same bits, for every batch length up to 21 (full
     /// groups of eight, rests of one to seven), random poses at ρ = 0.5, 2
@@ -1359,29 +1501,10 @@ mod tests {
     #[test]
     fn wide_narrow_and_scalar_node_bounds_agree_bit_for_bit() {
         let mut rng = Rng::seed(23);
-        let special = [0.0, -0.0, 1e-30, 1e30, f32::NAN, f32::INFINITY, -1.0, 2.0];
         for round in 0..3_000 {
             let rho = [0.5, 2.0, 1.0 / PI][round % 3];
             let n = round % 22;
-            let mut from = [[0.0f32; 3]; 21];
-            let mut pf = [[0.0f32; 4]; 21];
-            for (x, p) in from.iter_mut().zip(pf.iter_mut()).take(n) {
-                *x = if round % 7 == 0 && rng.below(3) == 0 {
-                    let (i, j) = (rng.below(8) as usize, rng.below(8) as usize);
-                    [special[i], special[j], rng.range(-PI, PI)]
-                } else {
-                    let r = rng.range(0.0, 4.0 * rho);
-                    let a = rng.range(-PI, PI);
-                    [r * cos(a), r * sin(a), rng.range(-PI, PI)]
-                };
-                *p = [cos(x[2]), sin(x[2]), 0.0, 0.0];
-            }
-            let to = [
-                rng.range(-0.5, 0.5),
-                rng.range(-0.5, 0.5),
-                rng.range(-PI, PI),
-            ];
-            let pt = [cos(to[2]), sin(to[2]), 0.0, 0.0];
+            let (from, pf, to, pt) = random_poses::<21>(&mut rng, round, 4.0 * rho, n);
             let xy = |x: &[f32; 3]| [x[0], x[1]];
             let mut narrow = [0.0f32; 21];
             Poses {

@@ -178,6 +178,14 @@ pub trait System {
     /// `pf[i]`) to `to`, into `out[i]`, for `i` below the shortest slice:
     /// the same bits as one call each. Systems override it with a loop the
     /// compiler can vectorise; the default calls the single form.
+    ///
+    /// A caller that only needs the bounds at most `limit` (a bounded
+    /// search drops the nodes above its current best) passes that limit:
+    /// each `out[i]` whose bound is `≤ limit` gets exactly that bound's
+    /// bits, every other one a lower bound on the true time `> limit`
+    /// (possibly a cheaper, looser one), as in
+    /// [`System::refine_time_lower_bounds`]; with `f32::INFINITY` (or NaN)
+    /// every bound is exact. The default ignores `limit`.
     fn time_lower_bounds_prepared(
         &self,
         from: &[Self::State],
@@ -185,6 +193,7 @@ pub trait System {
         to: &Self::State,
         pt: &Prepared,
         out: &mut [f32],
+        _limit: f32,
     ) {
         for ((o, x), p) in out.iter_mut().zip(from).zip(pf) {
             *o = self.time_lower_bound_prepared(x, p, to, pt);

@@ -1012,6 +1012,7 @@ impl System for DoublePendulum {
         to: &[f32; 4],
         _pt: &super::Prepared,
         out: &mut [f32],
+        _limit: f32,
     ) {
         let n = from.len().min(pf.len()).min(out.len());
         #[cfg(target_arch = "x86_64")]

@@ -609,6 +609,7 @@ impl System for Trailer {
         to: &[f32; 4],
         pt: &super::Prepared,
         out: &mut [f32],
+        _limit: f32,
     ) {
         let rho = 1.0 / self.params.turn_rate;
         dubins::length_lower_bounds_of(from, pf, [to[0], to[1]], pt, rho, out, |x| [x[0], x[1]]);
