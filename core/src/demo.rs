@@ -751,11 +751,12 @@ pub fn golden_check() -> [GoldenLine; 3] {
     ]
 }
 
-/// The golden cases through [`Mlp::accumulators`] (in groups of 7, so
-/// that both the four-sample kernel and the remainder's single samples
-/// run) and [`Mlp::predict`].
+/// The golden cases through [`Mlp::accumulators`] (in groups of 7, 6, 5,
+/// 2 and 1 in turn, so that the four-sample kernel and remainders of one,
+/// two and three samples all run) and [`Mlp::predict`].
 fn verify_kernels(mlp: &Mlp<'_>, golden_file: &[u8]) -> Result<(), GoldenMismatch> {
     const GROUP: usize = 7;
+    const SIZES: [usize; 5] = [GROUP, 6, 5, 2, 1];
     let r = golden::parse(golden_file)?;
     let mut feats = [[0.0f32; MAX_FEATURES]; GROUP];
     let mut want = [golden::GoldenCase {
@@ -765,10 +766,15 @@ fn verify_kernels(mlp: &Mlp<'_>, golden_file: &[u8]) -> Result<(), GoldenMismatc
     }; GROUP];
     let mut got = [0i32; GROUP];
     let mut cases = golden::cases(&r).enumerate().peekable();
+    let mut sizes = SIZES.iter().cycle();
     while cases.peek().is_some() {
         let mut n = 0;
         let first = cases.peek().map_or(0, |(i, _)| *i);
-        for ((_, c), (f, w)) in (&mut cases).zip(feats.iter_mut().zip(want.iter_mut())) {
+        let size = sizes.next().copied().unwrap_or(GROUP);
+        for ((_, c), (f, w)) in (&mut cases)
+            .take(size)
+            .zip(feats.iter_mut().zip(want.iter_mut()))
+        {
             *f = c.features;
             *w = c;
             n += 1;

@@ -79,6 +79,12 @@ pub struct Mlp<'a> {
     /// narrow (`arm::padded_fits`; the Dubins network's 5 inputs).
     #[cfg(all(target_arch = "arm", l4kde_dsp))]
     padded: Option<[u8; super::simd::arm::PADDED_BYTES]>,
+    /// Whether groups of one or two samples take the short forward pass
+    /// (every hidden layer fused, prepared and at most
+    /// `arm::SHORT_WIDTH` wide; the Dubins network), instead of a group
+    /// of four padded with copies.
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    short: bool,
 }
 
 /// How many hidden channels an [`Mlp`] on a Cortex-M4/M7 prepares the
@@ -212,6 +218,28 @@ impl<'a> Mlp<'a> {
             (fits && fused & 1 != 0 && dsp_start[0] != u16::MAX)
                 .then(|| super::simd::arm::pad_rows(l))
         });
+        #[cfg(all(target_arch = "arm", l4kde_dsp))]
+        let short = {
+            use super::simd::arm::{short_fits, SHORT_WIDTH};
+            let last = r.layers.len().saturating_sub(1);
+            r.layers.iter().enumerate().all(|(k, l)| {
+                let (ni, no) = (usize::from(l.inputs), usize::from(l.outputs));
+                match &l.requant {
+                    None => k == last && ni <= SHORT_WIDTH,
+                    Some(q) => {
+                        fused & (1 << k) != 0
+                            && dsp_start.get(k).is_some_and(|&st| st != u16::MAX)
+                            && short_fits(
+                                k,
+                                ni,
+                                no,
+                                Bounds::new(q.output.zero_point, l.relu),
+                                padded.is_some(),
+                            )
+                    }
+                }
+            })
+        };
         Mlp {
             #[cfg(target_arch = "x86_64")]
             simd,
@@ -225,6 +253,8 @@ impl<'a> Mlp<'a> {
             dsp_start,
             #[cfg(all(target_arch = "arm", l4kde_dsp))]
             padded,
+            #[cfg(all(target_arch = "arm", l4kde_dsp))]
+            short,
             prepared,
             start,
             dim,
@@ -354,19 +384,8 @@ impl<'a> Mlp<'a> {
         use super::simd::arm;
         let mut a = Acts4([[0i16; MAX_WIDTH]; 4]);
         let mut b = Acts4([[0i16; MAX_WIDTH]; 4]);
-        let zp = self.input_zp;
         for (xa, xi) in a.0.iter_mut().zip(x) {
-            for (i, ((&v, &off), &k)) in xi
-                .iter()
-                .zip(&self.offset)
-                .zip(&self.factor)
-                .take(self.dim)
-                .enumerate()
-            {
-                if let Some(o) = xa.get_mut(arm::pos(i)) {
-                    *o = i16::from(quantize_input(v, off, k, zp)) - zp as i16;
-                }
-            }
+            self.quantize_swizzled(xi, xa);
         }
         let (mut cur, mut next) = (&mut a, &mut b);
         for (k, l) in self.layers().iter().enumerate() {
@@ -388,6 +407,57 @@ impl<'a> Mlp<'a> {
             core::mem::swap(&mut cur, &mut next);
         }
         [0; 4]
+    }
+
+    /// The quantised inputs of `x` less the input zero point, each at its
+    /// swizzled position (`arm::pos`) in `out`, as the DSP forward passes
+    /// read them.
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    #[inline(always)]
+    fn quantize_swizzled(&self, x: &FeatureVec, out: &mut [i16]) {
+        let zp = self.input_zp;
+        for (i, ((&v, &off), &k)) in x
+            .iter()
+            .zip(&self.offset)
+            .zip(&self.factor)
+            .take(self.dim)
+            .enumerate()
+        {
+            if let Some(o) = out.get_mut(super::simd::arm::pos(i)) {
+                *o = i16::from(quantize_input(v, off, k, zp)) - zp as i16;
+            }
+        }
+    }
+
+    /// The last-layer accumulators of one or two samples (`n`; the rest of
+    /// the result is 0) through the short forward pass
+    /// (`arm::hidden_short`, `arm::last_short`): the bits of
+    /// [`Mlp::accumulator4_dsp`] without the padding samples, for a
+    /// network whose layers all fit it (`short`).
+    #[cfg(all(target_arch = "arm", l4kde_dsp))]
+    fn accumulator_short_dsp(&self, x: [&FeatureVec; 2], n: usize) -> [i32; 2] {
+        use super::simd::arm::{self, ActsShort, SHORT_WIDTH};
+        let mut a = ActsShort([[0i16; SHORT_WIDTH]; 2]);
+        let mut b = ActsShort([[0i16; SHORT_WIDTH]; 2]);
+        for (xa, xi) in a.0.iter_mut().zip(x).take(n) {
+            self.quantize_swizzled(xi, xa);
+        }
+        let (mut cur, mut next) = (&mut a, &mut b);
+        for (k, l) in self.layers().iter().enumerate() {
+            if l.requant.is_none() {
+                return arm::last_short(l, n, cur);
+            }
+            let Some(chs) = self.dsp_start.get(k).and_then(|&st| {
+                self.dsp
+                    .get(usize::from(st)..usize::from(st) + usize::from(l.outputs))
+            }) else {
+                return [0; 2];
+            };
+            let padded = if k == 0 { self.padded.as_ref() } else { None };
+            arm::hidden_short(l, padded, chs, n, cur, next);
+            core::mem::swap(&mut cur, &mut next);
+        }
+        [0; 2]
     }
 
     /// The pre-sigmoid output for a last-layer accumulator.
@@ -565,8 +635,10 @@ impl<'a> Mlp<'a> {
     }
 
     /// Four samples at a time through the DSP forward pass
-    /// ([`Mlp::accumulator4_dsp`]), and a remainder of one to three
-    /// samples as one more group padded with copies of its last one
+    /// ([`Mlp::accumulator4_dsp`]), and a remainder of one or two samples
+    /// through the short pass where the network fits it
+    /// ([`Mlp::accumulator_short_dsp`]), otherwise (and a remainder of
+    /// three) as one more group padded with copies of its last one
     /// (their results are dropped).
     #[cfg(all(target_arch = "arm", l4kde_dsp))]
     #[inline(always)]
@@ -574,6 +646,15 @@ impl<'a> Mlp<'a> {
         let mut i = 0;
         for x in inputs.chunks(4) {
             let Some(last) = x.last() else { break };
+            if self.short && x.len() <= 2 {
+                // One or two samples: the short pass, no padding.
+                let accs = self.accumulator_short_dsp([x.first().unwrap_or(last), last], x.len());
+                for acc in accs.into_iter().take(x.len()) {
+                    emit(i, acc);
+                    i += 1;
+                }
+                continue;
+            }
             let at = |k: usize| x.get(k).unwrap_or(last);
             let accs = self.accumulator4_dsp([at(0), at(1), at(2), at(3)]);
             for acc in accs.into_iter().take(x.len()) {

@@ -59,20 +59,27 @@ pub struct LearnedScorer<'w> {
 /// against 4: learned RRT on the maze −1.7 %, the pocket −3.5 %, SST on
 /// the forest −4.9 %, AO-RRT on the open scene −1.2 %, the pendulum's SST
 /// −0.9 %, its RRT and the trailer's ±0.2 %; 1 (no growth) costs 6–44 %
-/// more except on the forest's SST. Elsewhere 4, one group of the
-/// network's four-sample kernel ([`Mlp::predict_batch`] evaluates four
-/// candidates at once), which costs as much for fewer. Larger batches
-/// evaluate candidates that a tighter bound would have pruned; the
-/// selection benchmark measures the trade-off.
-pub const LEARNED_BATCH: usize = if cfg!(target_arch = "x86_64") { 2 } else { 4 };
+/// more except on the forest's SST. Elsewhere 1: every score prunes the
+/// search at once, and a single candidate costs the Cortex-M4F's short
+/// forward pass (one sample, no padding) and the Cortex-M3's single
+/// evaluation. Against 4 (one group of the four-sample kernels), same
+/// trees (`tests/firmware/run.sh`): learned RRT, AO-RRT and SST on the
+/// M4F −9.7 %, −1.4 % and −11.1 % instructions, the selection probe
+/// −0.7 % (4 candidates scored instead of 7; 2 without growth: −3.7 %
+/// there, but RRT and SST take 2.3–3.1 % more than with 1; 2 with growth:
+/// +2.9 %); on
+/// the M3 −14.2 %, −3.2 %, −13.2 % and −2.2 %. Larger batches evaluate
+/// candidates that a tighter bound would have pruned; the selection
+/// benchmark measures the trade-off.
+pub const LEARNED_BATCH: usize = if cfg!(target_arch = "x86_64") { 2 } else { 1 };
 
 /// Whether the learned scorer's batches grow in a bounded search
 /// ([`TransitionScorer::batch_grows`]): on x86-64, whose SIMD kernels
 /// evaluate 8 or 16 candidates for little more than 4, yes; elsewhere no,
-/// as the network's four-sample kernel costs the same per candidate in
-/// any batch of four or more, and a candidate that a tighter bound would
-/// have pruned is pure cost (on the Cortex-M4F it cut the candidates
-/// scored per selection from 51 to the count in the README).
+/// as the boards' kernels cost about the same per candidate in any batch,
+/// and a candidate that a tighter bound would have pruned is pure cost
+/// (on the Cortex-M4F no growth cut the candidates scored per selection
+/// from 51 to the count in the README).
 pub const LEARNED_BATCH_GROWS: bool = cfg!(target_arch = "x86_64");
 
 impl<'w> LearnedScorer<'w> {

@@ -20,8 +20,13 @@
 //! in the order of [`pos`] (the middle two of every four swapped), so
 //! that the halves of `SXTB16` meet their inputs as one `LDRD` reads them
 //! and no regrouping is left (15 instructions per 16 multiply-adds), and
-//! it requantises with `SMMLA` ([`requant_fused`]). The golden vectors
-//! of all three embedded networks and the firmware's digests check it on
+//! it requantises with `SMMLA` ([`requant_fused`]). Groups of one or two
+//! samples take the same rows on one or two samples ([`hidden_short`],
+//! [`last_short`]; 6 and 9 instructions per four weights) instead of a
+//! group of four padded with copies, where the network fits them (the
+//! Dubins network): a bounded search that scores one candidate at a time
+//! pays for one. The golden vectors of all three embedded networks (in
+//! groups of 1, 2, 5, 6 and 7) and the firmware's digests check it on
 //! the board.
 //!
 //! **Exact.** `SMLAD` multiplies signed 16-bit halves into exact 32-bit
@@ -763,4 +768,289 @@ pub(crate) fn hidden4_padded(
             step!("-4", "8", "264", "520", "776")
         );
     }
+}
+
+// ---------------------------------------------------------------------------
+// Short groups: one or two samples through the same fused rows.
+// ---------------------------------------------------------------------------
+
+/// Widest layer the short-group forward pass ([`hidden_short`],
+/// [`last_short`]) runs: its activations are [`SHORT_WIDTH`] inputs a
+/// sample, [`SHORT_STRIDE`] bytes apart, which keeps its buffers small
+/// enough to clear for free.
+pub(crate) const SHORT_WIDTH: usize = 32;
+
+/// Bytes between the two samples' activations in [`ActsShort`]: the
+/// offset `#64` of the second sample in `fused_rows2!` and `step2!`.
+const SHORT_STRIDE: usize = 2 * SHORT_WIDTH;
+const _: () = assert!(SHORT_STRIDE == 64 && core::mem::size_of::<ActsShort>() == 2 * SHORT_STRIDE);
+
+/// The swizzled activations ([`pos`]) of up to two samples, one row of
+/// [`SHORT_WIDTH`] each, 8-byte aligned for `LDRD`.
+#[repr(C, align(8))]
+pub(crate) struct ActsShort(pub(crate) [[i16; SHORT_WIDTH]; 2]);
+
+/// One step of the two-sample row kernel: four weights at `[row, #w]`,
+/// the two samples' inputs at `[x, #x0]` and `[x, #x1]` (9 instructions
+/// for 8 multiply-adds).
+macro_rules! step2 {
+    ($w:literal, $x0:literal, $x1:literal) => {
+        concat!(
+            "ldr {w}, [{row}, #",
+            $w,
+            "]\n",
+            "sxtb16 {t}, {w}, ror #8\n",
+            "sxtb16 {w}, {w}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x1,
+            "]\n",
+            "smlad {a1}, {w}, {s}, {a1}\n",
+            "smlad {a1}, {t}, {u}, {a1}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x0,
+            "]\n",
+            "smlad {a0}, {w}, {s}, {a0}\n",
+            "smlad {a0}, {t}, {u}, {a0}\n",
+        )
+    };
+}
+
+/// One step of the one-sample row kernel: four weights at `[row, #w]`,
+/// the inputs at `[x, #x0]` (6 instructions for 4 multiply-adds).
+macro_rules! step1 {
+    ($w:literal, $x0:literal) => {
+        concat!(
+            "ldr {w}, [{row}, #",
+            $w,
+            "]\n",
+            "sxtb16 {t}, {w}, ror #8\n",
+            "sxtb16 {w}, {w}\n",
+            "ldrd {s}, {u}, [{x}, #",
+            $x0,
+            "]\n",
+            "smlad {a0}, {w}, {s}, {a0}\n",
+            "smlad {a0}, {t}, {u}, {a0}\n",
+        )
+    };
+}
+
+/// `fused_rows!` for two samples [`SHORT_STRIDE`] bytes apart.
+macro_rules! fused_rows2 {
+    ($row:expr, $x:expr, $ch:expr, $no:expr, $out:expr, $dw:literal $(, $step:expr)*) => {
+        asm!(
+            "2:",
+            "ldr {a0}, [{ch}], #16",
+            concat!("ldr {w}, [{row}], #", $dw),
+            "sxtb16 {t}, {w}, ror #8",
+            "sxtb16 {w}, {w}",
+            "ldrd {s}, {u}, [{x}, #64]",
+            "smlad {a1}, {w}, {s}, {a0}",
+            "smlad {a1}, {t}, {u}, {a1}",
+            "ldrd {s}, {u}, [{x}]",
+            "smlad {a0}, {w}, {s}, {a0}",
+            "smlad {a0}, {t}, {u}, {a0}",
+            $($step,)*
+            "ldrd {w}, {t}, [{ch}, #-12]",
+            "ldr {s}, [{ch}, #-4]",
+            "smmla {a0}, {a0}, {w}, {t}",
+            "smmla {a1}, {a1}, {w}, {t}",
+            "asr {a0}, {a0}, {s}",
+            "asr {a1}, {a1}, {s}",
+            "usat {a0}, #8, {a0}",
+            "usat {a1}, #8, {a1}",
+            "add {w}, {out}, {s}, lsr #8",
+            "strh {a0}, [{w}]",
+            "strh {a1}, [{w}, #64]",
+            "cmp {ch}, {end}",
+            "bne 2b",
+            row = inout(reg) $row => _,
+            x = in(reg) $x,
+            ch = inout(reg) $ch => _,
+            end = in(reg) $ch.add($no),
+            out = in(reg) $out,
+            w = out(reg) _,
+            t = out(reg) _,
+            s = out(reg) _,
+            u = out(reg) _,
+            a0 = out(reg) _,
+            a1 = out(reg) _,
+            options(nostack),
+        )
+    };
+}
+
+/// `fused_rows!` for one sample.
+macro_rules! fused_rows1 {
+    ($row:expr, $x:expr, $ch:expr, $no:expr, $out:expr, $dw:literal $(, $step:expr)*) => {
+        asm!(
+            "2:",
+            "ldr {a0}, [{ch}], #16",
+            concat!("ldr {w}, [{row}], #", $dw),
+            "sxtb16 {t}, {w}, ror #8",
+            "sxtb16 {w}, {w}",
+            "ldrd {s}, {u}, [{x}]",
+            "smlad {a0}, {w}, {s}, {a0}",
+            "smlad {a0}, {t}, {u}, {a0}",
+            $($step,)*
+            "ldrd {w}, {t}, [{ch}, #-12]",
+            "ldr {s}, [{ch}, #-4]",
+            "smmla {a0}, {a0}, {w}, {t}",
+            "asr {a0}, {a0}, {s}",
+            "usat {a0}, #8, {a0}",
+            "add {w}, {out}, {s}, lsr #8",
+            "strh {a0}, [{w}]",
+            "cmp {ch}, {end}",
+            "bne 2b",
+            row = inout(reg) $row => _,
+            x = in(reg) $x,
+            ch = inout(reg) $ch => _,
+            end = in(reg) $ch.add($no),
+            out = in(reg) $out,
+            w = out(reg) _,
+            t = out(reg) _,
+            s = out(reg) _,
+            u = out(reg) _,
+            a0 = out(reg) _,
+            options(nostack),
+        )
+    };
+}
+
+/// Whether the short-group forward pass runs hidden layer `k` of `ni`
+/// inputs and `no` outputs with output bounds `bounds`, fused and
+/// prepared: the first layer padded ([`padded_fits`], `padded`), later
+/// ones one pass of 32 weights a row ([`prepared_fits`]), and every
+/// output inside a short row.
+pub(crate) fn short_fits(k: usize, ni: usize, no: usize, bounds: Bounds, padded: bool) -> bool {
+    let rows = if k == 0 {
+        padded && padded_fits(ni, no, bounds)
+    } else {
+        prepared_fits(ni, bounds)
+    };
+    rows && no <= SHORT_WIDTH
+}
+
+/// [`hidden4_prepared`] (`padded`: `None`) or [`hidden4_padded`] (the
+/// first layer's padded rows) for the first `n` (1 or 2) samples of
+/// short rows: the same rows, steps and requantisation on one or two
+/// samples instead of four, so the same bits. The caller has checked the
+/// layer with [`short_fits`].
+#[inline(always)]
+pub(crate) fn hidden_short(
+    l: &LayerRecord<'_>,
+    padded: Option<&[u8; PADDED_BYTES]>,
+    chs: &[Fused],
+    n: usize,
+    cur: &ActsShort,
+    next: &mut ActsShort,
+) {
+    let no = usize::from(l.outputs).min(chs.len()).min(SHORT_WIDTH);
+    if no == 0 {
+        return;
+    }
+    let ch = chs.as_ptr();
+    let x = cur.0.as_ptr().cast::<i16>();
+    let out = next.0.as_mut_ptr().cast::<i16>();
+    // SAFETY: as in `hidden4_prepared` and `hidden4_padded`, for one or two
+    // rows of `SHORT_WIDTH` inputs `SHORT_STRIDE` bytes apart: the loops
+    // read the first 32 (prepared) or 8 (padded) inputs of each row
+    // (`LDRD` offsets up to 120), all initialised; each output goes to
+    // byte offset `2·pos(o) < 2·SHORT_WIDTH` of the rows (`no ≤
+    // SHORT_WIDTH`, which `Fused::kpos` holds for `o < no`); `ch` walks
+    // `chs[..no]`; the rows are those of the layer's weights (`prepared`:
+    // `no ≤` their rows of 32 bytes, `short_fits` having checked 32
+    // inputs) or of `padded` (8 bytes each, `no ≤ PADDED_BYTES / 8`).
+    unsafe {
+        match (padded, n) {
+            (Some(rows), 2) => fused_rows2!(
+                rows.as_ptr(),
+                x,
+                ch,
+                no.min(PADDED_BYTES / 8),
+                out,
+                "8",
+                step2!("-4", "8", "72")
+            ),
+            (Some(rows), _) => fused_rows1!(
+                rows.as_ptr(),
+                x,
+                ch,
+                no.min(PADDED_BYTES / 8),
+                out,
+                "8",
+                step1!("-4", "8")
+            ),
+            (None, 2) => {
+                let no = no.min(channels_held(l, 32, None));
+                if usize::from(l.inputs) != 32 || no == 0 {
+                    return;
+                }
+                fused_rows2!(
+                    l.weights.as_ptr(),
+                    x,
+                    ch,
+                    no,
+                    out,
+                    "32",
+                    step2!("-28", "8", "72"),
+                    step2!("-24", "16", "80"),
+                    step2!("-20", "24", "88"),
+                    step2!("-16", "32", "96"),
+                    step2!("-12", "40", "104"),
+                    step2!("-8", "48", "112"),
+                    step2!("-4", "56", "120")
+                )
+            }
+            (None, _) => {
+                let no = no.min(channels_held(l, 32, None));
+                if usize::from(l.inputs) != 32 || no == 0 {
+                    return;
+                }
+                fused_rows1!(
+                    l.weights.as_ptr(),
+                    x,
+                    ch,
+                    no,
+                    out,
+                    "32",
+                    step1!("-28", "8"),
+                    step1!("-24", "16"),
+                    step1!("-20", "24"),
+                    step1!("-16", "32"),
+                    step1!("-12", "40"),
+                    step1!("-8", "48"),
+                    step1!("-4", "56")
+                )
+            }
+        }
+    }
+}
+
+/// The last layer's accumulators (`bias + Σ w·x`, channel 0) of the first
+/// `n` (1 or 2) samples of short rows: per four weights, `SXTB16` of the
+/// weight word meets the swizzled inputs as two words (as in the rows
+/// above), in Rust; the same exact, wrapping sums as [`last4`].
+#[inline(always)]
+pub(crate) fn last_short(l: &LayerRecord<'_>, n: usize, cur: &ActsShort) -> [i32; 2] {
+    let ni = usize::from(l.inputs).min(SHORT_WIDTH);
+    if channels_held(l, ni, None) == 0 {
+        return [0; 2];
+    }
+    let bias = le_i32(l.bias, 0);
+    let row = l.weights.get(..ni).unwrap_or(&[]);
+    let mut acc = [bias; 2];
+    for (a, xs) in acc.iter_mut().zip(&cur.0).take(n) {
+        let body = ni & !3;
+        for (w, x) in row[..body].chunks_exact(4).zip(xs.chunks_exact(4)) {
+            let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+            // `x` holds (x0, x2, x1, x3): the halves of SXTB16 (w0, w2)
+            // and, rotated, (w1, w3) meet the words (x0, x2) and (x1, x3).
+            *a = smlad(sxtb16_ror8(w), pair(&x[2..]), smlad(sxtb16(w), pair(x), *a));
+        }
+        for (i, &w) in row.iter().enumerate().skip(body) {
+            let v = xs.get(pos(i)).copied().unwrap_or(0);
+            *a = a.wrapping_add(i32::from(w as i8) * i32::from(v));
+        }
+    }
+    acc
 }
