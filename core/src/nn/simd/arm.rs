@@ -1041,7 +1041,12 @@ pub(crate) fn last_short(l: &LayerRecord<'_>, n: usize, cur: &ActsShort) -> [i32
     let mut acc = [bias; 2];
     for (a, xs) in acc.iter_mut().zip(&cur.0).take(n) {
         let body = ni & !3;
-        for (w, x) in row[..body].chunks_exact(4).zip(xs.chunks_exact(4)) {
+        for (w, x) in row
+            .get(..body)
+            .unwrap_or(&[])
+            .chunks_exact(4)
+            .zip(xs.chunks_exact(4))
+        {
             let w = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
             // `x` holds (x0, x2, x1, x3): the halves of SXTB16 (w0, w2)
             // and, rotated, (w1, w3) meet the words (x0, x2) and (x1, x3).
