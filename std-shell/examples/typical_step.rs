@@ -13,18 +13,13 @@
 //! [`SstParams::for_time_scores`](l4kde_core::plan::sst::SstParams::for_time_scores)
 //! uses), for the shipped scenes and networks.
 
-use l4kde::scene::{Scene, SceneProblem};
-use l4kde_core::nn::embedded;
+mod common;
+
 use l4kde_core::plan::common::{
     typical_separation, typical_separation_by, typical_step, typical_step_by,
 };
 use l4kde_core::prelude::*;
-use l4kde_core::select::exact::ExactDubinsScorer;
-use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::TransitionScorer;
-use l4kde_core::system::dubins::DubinsCar;
-use l4kde_core::system::pendulum::DoublePendulum;
-use l4kde_core::system::trailer::Trailer;
 
 /// `L`, `D` and δ_BN by the metric and by the selector's score, on the
 /// planners' motions and pairs.
@@ -48,6 +43,20 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
     );
 }
 
+/// [`report`] for every scorer.
+struct Report;
+
+impl common::ScorerVisitor for Report {
+    fn visit<S: System>(
+        &mut self,
+        name: &str,
+        problem: &Problem<'_, S>,
+        scorer: &mut impl TransitionScorer<S>,
+    ) {
+        report(name, problem, scorer);
+    }
+}
+
 fn main() {
     println!(
         "| scene, selector | metric L | metric D | δ_BN | score L | score D | δ_BN by score \
@@ -61,40 +70,7 @@ fn main() {
         ("dubins_forest", Some(std::f64::consts::PI)),
     ];
     for (file, turn_rate) in scenes {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenes")
-            .join(format!("{file}.toml"));
-        let sets: Vec<(String, f64)> = turn_rate
-            .map(|o| vec![("turn_rate".to_string(), o)])
-            .unwrap_or_default();
-        let scene = Scene::load_with(&path, &sets).expect("a shipped scene");
-        let name = match turn_rate {
-            Some(o) => format!("{file} Ω = {o:.2}"),
-            None => file.to_string(),
-        };
-        match scene.problem().expect("a shipped scene's problem") {
-            SceneProblem::Dubins(p) => {
-                report(
-                    &format!("{name}, exact"),
-                    &p,
-                    &mut ExactDubinsScorer::default(),
-                );
-                let net = embedded::dubins().expect("the embedded car network");
-                let mut learned = LearnedScorer::new::<DubinsCar>(net).expect("a car network");
-                report(&format!("{name}, learned"), &p, &mut learned);
-            }
-            SceneProblem::Pendulum(p) => {
-                let net = embedded::pendulum().expect("the embedded pendulum network");
-                let mut learned =
-                    LearnedScorer::new::<DoublePendulum>(net).expect("a pendulum network");
-                report(&format!("{name}, learned"), &p, &mut learned);
-            }
-            SceneProblem::Trailer(p) => {
-                let net = embedded::trailer().expect("the embedded trailer network");
-                let mut learned = LearnedScorer::new::<Trailer>(net).expect("a trailer network");
-                report(&format!("{name}, learned"), &p, &mut learned);
-            }
-            _ => {}
-        }
+        let (name, scene) = common::shipped_scene(file, turn_rate);
+        common::with_scorers(&name, &scene, &mut Report);
     }
 }

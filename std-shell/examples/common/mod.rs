@@ -1,0 +1,72 @@
+//! What the examples share: loading a shipped scene and the scorers to
+//! compare on it.
+
+use l4kde::scene::{Scene, SceneProblem};
+use l4kde_core::nn::embedded;
+use l4kde_core::prelude::*;
+use l4kde_core::select::exact::ExactDubinsScorer;
+use l4kde_core::select::learned::LearnedScorer;
+use l4kde_core::select::TransitionScorer;
+use l4kde_core::system::dubins::DubinsCar;
+use l4kde_core::system::pendulum::DoublePendulum;
+use l4kde_core::system::trailer::Trailer;
+
+/// The shipped scene `std-shell/scenes/{file}.toml`, with its turn rate
+/// set to `turn_rate` if given, and a name for tables
+/// (`"{file} Ω = {turn_rate}"`).
+pub fn shipped_scene(file: &str, turn_rate: Option<f64>) -> (String, Scene) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(format!("{file}.toml"));
+    let sets: Vec<(String, f64)> = turn_rate
+        .map(|o| vec![("turn_rate".to_string(), o)])
+        .unwrap_or_default();
+    let scene = Scene::load_with(&path, &sets).expect("a shipped scene");
+    let name = match turn_rate {
+        Some(o) => format!("{file} Ω = {o:.2}"),
+        None => file.to_string(),
+    };
+    (name, scene)
+}
+
+/// What an example does with one scorer on one scene's problem.
+pub trait ScorerVisitor {
+    /// Called once per scorer of the scene (see [`with_scorers`]).
+    fn visit<S: System>(
+        &mut self,
+        name: &str,
+        problem: &Problem<'_, S>,
+        scorer: &mut impl TransitionScorer<S>,
+    );
+}
+
+/// Calls `v` with the scorers worth comparing on `scene`: the exact
+/// Dubins cost and the embedded network for the car, the embedded network
+/// for the trailer and the pendulum; each named `"{name}, exact"` or
+/// `"{name}, learned"`.
+pub fn with_scorers(name: &str, scene: &Scene, v: &mut impl ScorerVisitor) {
+    match scene.problem().expect("a shipped scene's problem") {
+        SceneProblem::Dubins(p) => {
+            v.visit(
+                &format!("{name}, exact"),
+                &p,
+                &mut ExactDubinsScorer::default(),
+            );
+            let net = embedded::dubins().expect("the embedded car network");
+            let mut learned = LearnedScorer::new::<DubinsCar>(net).expect("a car network");
+            v.visit(&format!("{name}, learned"), &p, &mut learned);
+        }
+        SceneProblem::Trailer(p) => {
+            let net = embedded::trailer().expect("the embedded trailer network");
+            let mut learned = LearnedScorer::new::<Trailer>(net).expect("a trailer network");
+            v.visit(&format!("{name}, learned"), &p, &mut learned);
+        }
+        SceneProblem::Pendulum(p) => {
+            let net = embedded::pendulum().expect("the embedded pendulum network");
+            let mut learned =
+                LearnedScorer::new::<DoublePendulum>(net).expect("a pendulum network");
+            v.visit(&format!("{name}, learned"), &p, &mut learned);
+        }
+        _ => {}
+    }
+}
