@@ -230,14 +230,15 @@ struct PlanArgs {
     /// [default: the scene's `[planner] name`, else rrt].
     #[arg(long)]
     planner: Option<String>,
-    /// Node selector: euclidean, learned or exact (Dubins only)
+    /// Node selector: euclidean, learned, exact (Dubins only) or bound (the system's
+    /// provable time lower bound as the score, no network)
     /// [default: the scene's `[planner] selector`, else euclidean].
     #[arg(long)]
     selector: Option<String>,
     /// A weights file for the learned selector [default: the network compiled in for the system].
     #[arg(long, value_name = "FILE")]
     weights: Option<PathBuf>,
-    /// Learned or exact selector only: `exact` search, or approximate: score the K nodes of
+    /// Learned, exact or bound selector only: `exact` search, or approximate: score the K nodes of
     /// smallest lower bound (`bounds:K`) or the K nearest under the Euclidean metric
     /// (`nearest:K`, K ≤ 32) and take the best of them, or stop once no unscored node can
     /// beat the best found by more than P per cent (`within:P%`, a guaranteed bound; SST's

@@ -427,7 +427,8 @@ fn selector_rank(s: &str) -> usize {
         "euclidean" => 0,
         "learned" => 1,
         "exact" => 2,
-        _ => 3,
+        "bound" => 3,
+        _ => 4,
     }
 }
 

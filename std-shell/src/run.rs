@@ -41,6 +41,7 @@ use l4kde_core::nn::features::Featurize;
 use l4kde_core::nn::{Mlp, WeightsError};
 use l4kde_core::plan::Status;
 use l4kde_core::prelude::*;
+use l4kde_core::select::bound::BoundScorer;
 use l4kde_core::select::indexed::{Approximation, DEFAULT_BUCKET, PREPARED_BUCKET};
 use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::shadow::Shadow;
@@ -56,7 +57,7 @@ use std::time::{Duration, Instant};
 /// Planner names `plan` accepts.
 pub const PLANNERS: &[&str] = &["rrt", "anytime-rrt", "ao-rrt", "sst", "sst-star", "ao-est"];
 /// Selector names `plan` accepts.
-pub const SELECTORS: &[&str] = &["euclidean", "learned", "exact"];
+pub const SELECTORS: &[&str] = &["euclidean", "learned", "exact", "bound"];
 /// Arena capacity when none is given.
 pub const DEFAULT_CAPACITY: usize = 200_000;
 /// Largest arena `plan` will allocate, in nodes (about 5 GB with the
@@ -666,7 +667,7 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
     let approximate = options.approximation != Approximation::Exact || options.shadow.is_some();
     if approximate && selector == "euclidean" {
         return Err(RunError::Options(format!(
-            "--approximate and --shadow are for the learned and exact selectors, but the selector is `{selector}` (from {selector_origin})"
+            "--approximate and --shadow are for the learned, exact and bound selectors, but the selector is `{selector}` (from {selector_origin})"
         )));
     }
     if options.weights.is_some() && selector != "learned" {
@@ -910,6 +911,10 @@ fn with_selector<S: ShellSystem>(
             };
             with_bounded(problem, scorer, judge, ctx)
         }
+        "bound" => match S::exact() {
+            Some(judge) => with_bounded(problem, BoundScorer, judge, ctx),
+            None => with_bounded(problem, BoundScorer, BoundScorer, ctx),
+        },
         other => Err(RunError::UnknownSelector {
             name: other.to_string(),
             origin: ctx.selector_origin.clone(),
@@ -917,7 +922,7 @@ fn with_selector<S: ShellSystem>(
     }
 }
 
-/// The learned or exact selector around `scorer`: exact, in approximate
+/// The learned, exact or bound selector around `scorer`: exact, in approximate
 /// mode ([`PlanOptions::candidates`]), or shadowed by an approximate copy
 /// that `judge` prices ([`PlanOptions::shadow_candidates`]).
 fn with_bounded<S, Sc, J>(
@@ -1230,7 +1235,7 @@ mod tests {
         let e = plan(&scene, &PlanOptions::default()).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "s.toml:11: field `planner.selector`: unknown selector `magic`; known: euclidean, learned, exact"
+            "s.toml:11: field `planner.selector`: unknown selector `magic`; known: euclidean, learned, exact, bound"
         );
         let options = PlanOptions {
             planner: Some("prm".into()),

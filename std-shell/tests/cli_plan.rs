@@ -346,7 +346,7 @@ fn shadow_measures_an_approximate_mode_without_changing_the_run() {
     for (args, needle) in [
         (
             vec!["--approximate", "nearest:4"],
-            "learned and exact selectors",
+            "learned, exact and bound selectors",
         ),
         (
             vec!["--selector", "learned", "--shadow", "nearest:33"],
@@ -372,5 +372,39 @@ fn shadow_measures_an_approximate_mode_without_changing_the_run() {
         assert!(!out.status.success(), "{args:?} accepted");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+/// `--selector bound` plans every system, deterministically, and its
+/// search ends at the first node whose score is known to be lowest: where
+/// the system does not raise its bound (trailer, pendulum) the score is
+/// the node bound the best-first search orders by, so it scores exactly
+/// one node per RRT query; the car raises its bound to the six-word one
+/// at scoring, so a raised node can fall behind the next and a few are
+/// scored.
+#[test]
+fn the_bound_selector_scores_one_node_per_rrt_query_unless_the_bound_is_raised() {
+    for (scene, extra, raises) in [
+        ("dubins_forest.toml", vec!["--set", "turn_rate=0.5"], true),
+        ("trailer_walls.toml", vec![], false),
+        ("pendulum_obstacles.toml", vec![], false),
+    ] {
+        let args = [
+            &["--selector", "bound", "--planner", "rrt", "--seed", "3"][..],
+            &["--max-iterations", "300"],
+            &extra[..],
+        ]
+        .concat();
+        let (_, a) = plan(scene, &args);
+        let (_, b) = plan(scene, &args);
+        assert_eq!(a.selector, "bound");
+        assert_eq!(a.digest, b.digest, "{scene}: the same seed, the same tree");
+        let (q, n) = (a.selection.queries, a.selection.scored);
+        assert!(q > 0, "{scene}");
+        if raises {
+            assert!(n > q && n < 4 * q, "{scene}: {n} scored in {q} queries");
+        } else {
+            assert_eq!(n, q, "{scene}: one node scored per query");
+        }
     }
 }

@@ -1161,10 +1161,11 @@ mod tests {
         let (e, es) = check_equal(p, tree, EuclideanScorer, rng);
         let (x, xs) = check_equal(p, tree, ExactDubinsScorer::default(), rng);
         let (l, ls) = check_equal(p, tree, LearnedLike, rng);
+        let (b, bs) = check_equal(p, tree, crate::select::bound::BoundScorer, rng);
         // The bounded search must actually be bounded (a loose sanity check).
         assert!(
-            e * 4 < es && x * 2 < xs && l * 2 < ls,
-            "{e}/{es} {x}/{xs} {l}/{ls}"
+            e * 4 < es && x * 2 < xs && l * 2 < ls && b * 4 < bs,
+            "{e}/{es} {x}/{xs} {l}/{ls} {b}/{bs}"
         );
         #[cfg(feature = "embedded-weights")]
         {

@@ -217,50 +217,7 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         self.score_chunks::<S, true>(system, from, prepared, to, scores);
     }
 
-    fn lower_bound(&self, system: &S, from: &S::State, to: &S::State) -> f32 {
-        system.time_lower_bound(from, to)
-    }
-
-    fn lower_bound_prepared(
-        &self,
-        system: &S,
-        from: &S::State,
-        prepared: &Prepared,
-        to: &PreparedState<S::State>,
-    ) -> f32 {
-        system.time_lower_bound_prepared(from, prepared, &to.state, &to.prepared)
-    }
-
-    fn lower_bounds_prepared(
-        &self,
-        system: &S,
-        from: &[S::State],
-        prepared: &[Prepared],
-        to: &PreparedState<S::State>,
-        out: &mut [f32],
-        limit: f32,
-    ) {
-        system.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out, limit);
-    }
-
-    /// [`System::refines_bounds`](crate::system::System::refines_bounds).
-    fn refines(&self, system: &S) -> bool {
-        system.refines_bounds()
-    }
-
-    /// [`System::refine_time_lower_bounds`](crate::system::System::refine_time_lower_bounds):
-    /// the bound each prediction is clamped to.
-    fn refine_bounds(
-        &self,
-        system: &S,
-        from: &[S::State],
-        prepared: &[Prepared],
-        to: &PreparedState<S::State>,
-        bounds: &mut [f32],
-        limit: f32,
-    ) {
-        system.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds, limit);
-    }
+    super::system_time_bounds!();
 
     fn batch_hint(&self) -> usize {
         self.batch.max(1)
@@ -269,32 +226,6 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
     /// [`LEARNED_BATCH_GROWS`].
     fn batch_grows(&self) -> bool {
         LEARNED_BATCH_GROWS
-    }
-
-    /// [`System::time_lower_bound_box`](crate::system::System::time_lower_bound_box): never above the bound of a state in
-    /// the box, hence never above its (clamped) score.
-    fn lower_bound_box(&self, system: &S, lo: &S::State, hi: &S::State, to: &S::State) -> f32 {
-        system.time_lower_bound_box(lo, hi, to)
-    }
-
-    fn lower_bound_box_prepared(
-        &self,
-        system: &S,
-        lo: &S::State,
-        hi: &S::State,
-        to: &PreparedState<S::State>,
-    ) -> f32 {
-        system.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
-    }
-
-    fn lower_bound_box_pair_prepared(
-        &self,
-        system: &S,
-        lo: [&S::State; 2],
-        hi: [&S::State; 2],
-        to: &PreparedState<S::State>,
-    ) -> [f32; 2] {
-        system.time_lower_bound_box_pair_prepared(lo, hi, &to.state, &to.prepared)
     }
 }
 

@@ -23,6 +23,7 @@
 //! and the bounded best-first search feed: it also tells a search when no
 //! remaining candidate can win ([`Choice::prune_bound`]).
 
+pub mod bound;
 pub mod euclidean;
 pub mod exact;
 pub mod indexed;
@@ -31,6 +32,86 @@ pub mod shadow;
 
 use crate::system::{Prepared, PreparedState, System};
 use crate::tree::{NodeId, Tree};
+
+/// The bound methods of a [`TransitionScorer`] whose bounds are its
+/// system's time lower bounds, for the `impl<S: System> TransitionScorer<S>`
+/// block of such a scorer: [`TransitionScorer::lower_bound`] and its
+/// prepared and batched forms are [`System::time_lower_bound`]'s,
+/// [`TransitionScorer::refines`] and [`TransitionScorer::refine_bounds`]
+/// are [`System::refines_bounds`] and [`System::refine_time_lower_bounds`],
+/// and the cell bounds are [`System::time_lower_bound_box`]'s (never above
+/// the bound of a state in the box, hence never above its score when the
+/// score is clamped to the bound). The learned and the bound scorers.
+macro_rules! system_time_bounds {
+    () => {
+        fn lower_bound(&self, system: &S, from: &S::State, to: &S::State) -> f32 {
+            system.time_lower_bound(from, to)
+        }
+
+        fn lower_bound_prepared(
+            &self,
+            system: &S,
+            from: &S::State,
+            prepared: &$crate::system::Prepared,
+            to: &$crate::system::PreparedState<S::State>,
+        ) -> f32 {
+            system.time_lower_bound_prepared(from, prepared, &to.state, &to.prepared)
+        }
+
+        fn lower_bounds_prepared(
+            &self,
+            system: &S,
+            from: &[S::State],
+            prepared: &[$crate::system::Prepared],
+            to: &$crate::system::PreparedState<S::State>,
+            out: &mut [f32],
+            limit: f32,
+        ) {
+            system.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out, limit);
+        }
+
+        fn refines(&self, system: &S) -> bool {
+            system.refines_bounds()
+        }
+
+        fn refine_bounds(
+            &self,
+            system: &S,
+            from: &[S::State],
+            prepared: &[$crate::system::Prepared],
+            to: &$crate::system::PreparedState<S::State>,
+            bounds: &mut [f32],
+            limit: f32,
+        ) {
+            system.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, bounds, limit);
+        }
+
+        fn lower_bound_box(&self, system: &S, lo: &S::State, hi: &S::State, to: &S::State) -> f32 {
+            system.time_lower_bound_box(lo, hi, to)
+        }
+
+        fn lower_bound_box_prepared(
+            &self,
+            system: &S,
+            lo: &S::State,
+            hi: &S::State,
+            to: &$crate::system::PreparedState<S::State>,
+        ) -> f32 {
+            system.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
+        }
+
+        fn lower_bound_box_pair_prepared(
+            &self,
+            system: &S,
+            lo: [&S::State; 2],
+            hi: [&S::State; 2],
+            to: &$crate::system::PreparedState<S::State>,
+        ) -> [f32; 2] {
+            system.time_lower_bound_box_pair_prepared(lo, hi, &to.state, &to.prepared)
+        }
+    };
+}
+pub(crate) use system_time_bounds;
 
 /// The tree type of a system.
 pub type TreeOf<'s, S> = Tree<'s, <S as System>::State, <S as System>::Control>;

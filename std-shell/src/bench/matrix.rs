@@ -655,7 +655,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "--selectors: unknown selector `magic`; known: euclidean, learned, exact"
+            "--selectors: unknown selector `magic`; known: euclidean, learned, exact, bound"
         );
         assert!(Matrix::quick().is_ok());
     }
