@@ -41,20 +41,7 @@ impl<S: System> TransitionScorer<S> for BoundScorer {
         "bound"
     }
 
-    /// Lower bounds on durations, s.
-    fn scores_time(&self) -> bool {
-        true
-    }
-
-    /// Prepares each state and the target, then
-    /// [`TransitionScorer::score_prepared`].
-    fn score_batch(&mut self, system: &S, from: &[S::State], to: &S::State, out: &mut [f32]) {
-        super::score_batch_prepared(self, system, from, to, out);
-    }
-
-    fn prepares(&self) -> bool {
-        true
-    }
+    super::prepared_time_scorer!(S);
 
     /// [`System::time_lower_bounds_prepared`] raised by
     /// [`System::refine_time_lower_bounds`], both exact (no limit).

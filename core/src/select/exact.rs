@@ -102,23 +102,10 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         "exact"
     }
 
-    /// Predicted / exact durations, s.
-    fn scores_time(&self) -> bool {
-        true
-    }
-
-    /// Prepares each state and the target, then
-    /// [`TransitionScorer::score_prepared`].
-    fn score_batch(&mut self, car: &DubinsCar, from: &[[f32; 3]], to: &[f32; 3], out: &mut [f32]) {
-        super::score_batch_prepared(self, car, from, to, out);
-    }
+    super::prepared_time_scorer!(DubinsCar);
 
     fn lower_bound(&self, car: &DubinsCar, from: &[f32; 3], to: &[f32; 3]) -> f32 {
         car.time_lower_bound(from, to)
-    }
-
-    fn prepares(&self) -> bool {
-        true
     }
 
     fn score_prepared(

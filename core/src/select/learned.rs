@@ -171,20 +171,7 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         "learned"
     }
 
-    /// Predicted / exact durations, s.
-    fn scores_time(&self) -> bool {
-        true
-    }
-
-    /// Prepares each state and the target, then
-    /// [`TransitionScorer::score_prepared`].
-    fn score_batch(&mut self, system: &S, from: &[S::State], to: &S::State, out: &mut [f32]) {
-        super::score_batch_prepared(self, system, from, to, out);
-    }
-
-    fn prepares(&self) -> bool {
-        true
-    }
+    super::prepared_time_scorer!(S);
 
     /// Features from the prepared quantities ([`Featurize::features_prepared`]),
     /// the network on chunks of up to 16 candidates, each prediction clamped to

@@ -33,6 +33,36 @@ pub mod shadow;
 use crate::system::{Prepared, PreparedState, System};
 use crate::tree::{NodeId, Tree};
 
+/// The methods every scorer of durations that reads prepared states shares,
+/// for its `impl TransitionScorer<$system>` block:
+/// [`TransitionScorer::scores_time`] and [`TransitionScorer::prepares`] are
+/// `true`, and [`TransitionScorer::score_batch`] prepares each state and
+/// the target, then calls [`TransitionScorer::score_prepared`]
+/// ([`score_batch_prepared`]), so that a scan and a bounded search score
+/// with the same bits. The learned, exact and bound scorers.
+macro_rules! prepared_time_scorer {
+    ($system:ty) => {
+        fn scores_time(&self) -> bool {
+            true
+        }
+
+        fn score_batch(
+            &mut self,
+            system: &$system,
+            from: &[<$system as $crate::system::System>::State],
+            to: &<$system as $crate::system::System>::State,
+            out: &mut [f32],
+        ) {
+            $crate::select::score_batch_prepared(self, system, from, to, out);
+        }
+
+        fn prepares(&self) -> bool {
+            true
+        }
+    };
+}
+pub(crate) use prepared_time_scorer;
+
 /// The bound methods of a [`TransitionScorer`] whose bounds are its
 /// system's time lower bounds, for the `impl<S: System> TransitionScorer<S>`
 /// block of such a scorer: [`TransitionScorer::lower_bound`] and its
