@@ -1,17 +1,20 @@
 #!/usr/bin/env python3
-"""Two networks of one system against the Euclidean baseline, on one scene.
+"""Networks of one system against the Euclidean baseline, on one scene.
 
-    scripts/compare-weights.py SCENE WEIGHTS [SEEDS] [PLAN ARGS...]
+    scripts/compare-weights.py SCENE WEIGHTS[,WEIGHTS...] [SEEDS] [PLAN ARGS...]
 
 For RRT, AO-RRT, Anytime-RRT, SST and SST*, and seeds 1..SEEDS (default
-20), runs `l4kde plan SCENE --first-solution` three times in a row: the
-Euclidean selector, the learned selector with the compiled-in network and
-the learned selector with `--weights WEIGHTS`; PLAN ARGS (for example
-`--set torque1_max=7`) go to every run. Prints a Markdown table: per
+20), runs `l4kde plan SCENE --first-solution` back to back: the Euclidean
+selector, the learned selector with the compiled-in network and the
+learned selector with `--weights W` for each W of the comma-separated
+list (several networks compared in the same processes); PLAN ARGS (for
+example `--set torque1_max=7`) go to every run. Prints a Markdown table: per
 planner and selector the runs solved, the median time to first solution,
 iterations and µs per iteration, the nodes scored per query, and the
-Euclidean median time over this one (> 1: faster). The three runs of a
-seed follow each other, so load on the machine affects them alike.
+Euclidean median time over this one (> 1: faster). The runs of a seed
+follow each other, so load on the machine affects them alike.
+SELECTORS adds selectors that take no network, comma separated (for
+example SELECTORS=bound), run after the networks.
 L4KDE names the binary (default target/release/l4kde); FIRST_SEED, the
 first seed (default 1: seeds FIRST_SEED..FIRST_SEED + SEEDS - 1), so that
 a network can be chosen on one set of seeds and reported on another.
@@ -36,7 +39,12 @@ planners = ["rrt", "ao-rrt", "anytime-rrt", "sst", "sst-star"]
 selectors = [
     ("euclidean", ["--selector", "euclidean"]),
     ("compiled-in", ["--selector", "learned"]),
-    (os.path.basename(weights), ["--selector", "learned", "--weights", weights]),
+] + [
+    (os.path.basename(w), ["--selector", "learned", "--weights", w])
+    for w in weights.split(",")
+] + [
+    (name, ["--selector", name])
+    for name in os.environ.get("SELECTORS", "").split(",") if name
 ]
 record = os.path.join(tempfile.mkdtemp(), "run.json")
 

@@ -415,6 +415,11 @@ pub enum LabelSource {
     /// The lattice search for systems without a closed form
     /// ([`planner_labels::search_labels`]), on any system.
     Planner,
+    /// The lattice search's pose labels (`--labels pose`,
+    /// [`SearchLabelOptions::pose`]): the cheapest arrival at the target's
+    /// pose whatever the rest of its state (the trailer's heading), for
+    /// the vehicles.
+    Pose,
     /// The cost-to-come of obstacle-free RRT trees ([`planner_labels()`]),
     /// the procedure the shipped trailer and pendulum networks were
     /// trained on.
@@ -441,8 +446,9 @@ impl std::str::FromStr for LabelSource {
         match s {
             "exact" => Ok(LabelSource::Exact),
             "planner" | "search" => Ok(LabelSource::Planner),
+            "pose" => Ok(LabelSource::Pose),
             "tree" => Ok(LabelSource::Tree),
-            _ => bail!("unknown label source `{s}`: exact, planner or tree"),
+            _ => bail!("unknown label source `{s}`: exact, planner, pose or tree"),
         }
     }
 }
@@ -823,7 +829,12 @@ pub fn generate(opts: &DatasetOptions, progress: bool) -> anyhow::Result<Dataset
         check_torques(opts)?;
     }
     match (system, source) {
-        (_, LabelSource::Planner) => return generate_search(opts, system, progress, t0),
+        (s, LabelSource::Pose) if s == DoublePendulum::NAME => {
+            bail!("--labels pose needs a vehicle (dubins or trailer): the pendulum has no pose")
+        }
+        (_, LabelSource::Planner | LabelSource::Pose) => {
+            return generate_search(opts, system, progress, t0)
+        }
         (s, LabelSource::Exact) if s != DubinsCar::NAME => {
             bail!("--labels exact: the {s} has no closed-form minimum time (use planner or tree)")
         }
@@ -925,6 +936,7 @@ pub fn generate_search(
         roots: opts.samples.div_ceil(per_root),
         per_root,
         seed: opts.seed,
+        pose: opts.labels == Some(LabelSource::Pose),
         ..base
     };
     let extent = opts.sampling.extent;

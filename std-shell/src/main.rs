@@ -363,7 +363,9 @@ struct DatasetArgs {
     #[arg(long, default_value = "dubins")]
     system: String,
     /// Where the labels come from: `exact` (the car's closed form),
-    /// `planner` (near-optimal obstacle-free lattice searches, any system)
+    /// `planner` (near-optimal obstacle-free lattice searches, any system),
+    /// `pose` (the same searches, labelled with the cheapest arrival at the
+    /// target's tractor pose whatever the trailer's heading; the vehicles)
     /// or `tree` (the cost-to-come of obstacle-free RRT trees) [default:
     /// exact for the car, tree for the others].
     #[arg(long, value_name = "SOURCE")]

@@ -446,3 +446,76 @@ fn pendulum_torque_lists_reach_the_labels() {
         assert!(e.contains(name), "{e}");
     }
 }
+
+/// Pose labels (`--labels pose`) on the trailer, pair by pair against
+/// the state labels of the same searches (the same draws): the same
+/// start, a target in the same tractor pose cell (hitch angles free), and
+/// a label no dearer, cheaper for some pairs; the pendulum, which has no
+/// pose, is refused.
+#[test]
+fn trailer_pose_labels_are_cheapest_arrivals_at_the_tractor_pose() {
+    use l4kde_core::system::trailer::Trailer;
+    let make = |_: usize, rng: &mut l4kde_core::rng::Rng| {
+        planner_labels::trailer_search_problem(&[1.0], 10.0, rng)
+    };
+    let sopts = dataset::SearchLabelOptions {
+        roots: 2,
+        per_root: 400,
+        max_cost: 3.0,
+        seed: 5,
+        ..Default::default()
+    };
+    let pb = indicatif::ProgressBar::hidden();
+    let state = planner_labels::search_labels(&sopts, make, &pb).unwrap();
+    let pose_opts = dataset::SearchLabelOptions {
+        pose: true,
+        ..sopts
+    };
+    let pose = planner_labels::search_labels(&pose_opts, make, &pb).unwrap();
+    assert_eq!(
+        pose.data,
+        planner_labels::search_labels(&pose_opts, make, &pb)
+            .unwrap()
+            .data
+    );
+    assert_eq!(pose.rows(), state.rows());
+    assert!(pose.rows() > 700, "{}", pose.rows());
+    let w = Trailer::columns().len();
+    let (mut cheaper, mut moved) = (0, 0);
+    for i in 0..pose.rows() {
+        let (p, s) = (pose.row(i), state.row(i));
+        let (_, pa, pb) = Trailer::from_row(&p[..w]).unwrap();
+        let (_, sa, sb) = Trailer::from_row(&s[..w]).unwrap();
+        assert_eq!(pa, sa, "row {i}: another start");
+        // The coarsest scale's pose cell: 0.2 m and 0.15 rad.
+        assert!(
+            (pb[0] - sb[0]).abs() < 0.2 && (pb[1] - sb[1]).abs() < 0.2,
+            "row {i}"
+        );
+        assert!(
+            l4kde_core::math::angle_diff(pb[2], sb[2]).abs() < 0.15,
+            "row {i}"
+        );
+        assert!(
+            p[w] >= 0.0 && p[w] <= s[w],
+            "row {i}: pose {} > state {}",
+            p[w],
+            s[w]
+        );
+        cheaper += usize::from(p[w] < s[w]);
+        moved += usize::from(pb[3] != sb[3]);
+    }
+    assert!(
+        cheaper > 10 && moved > 10,
+        "{cheaper} cheaper, {moved} other hitch angles"
+    );
+    let bad = DatasetOptions {
+        system: "double-pendulum".into(),
+        samples: 10,
+        out: temp("pendulum_pose.csv"),
+        labels: Some(dataset::LabelSource::Pose),
+        ..DatasetOptions::default()
+    };
+    let e = dataset::generate(&bad, false).unwrap_err().to_string();
+    assert!(e.contains("pose"), "{e}");
+}

@@ -18,6 +18,18 @@
 //!   planner --samples 40000` gives label / exact cost mean 1.026, median
 //!   1.014, p90 1.061, p99 1.151, min 1.000 (two minutes on two cores),
 //!   where `--labels tree` gives mean 3.24, median 2.72, p90 4.94.
+//! * **Pose labels** (`--labels pose`, [`SearchLabelOptions::pose`]; the
+//!   vehicles): the same searches, but a label is the cheapest arrival,
+//!   through the start, at the *pose* of the target (the coordinates a
+//!   goal checks, [`SearchLabeled::pose_coordinates`]: the tractor's rear
+//!   axle and heading, in the scale's cells), whatever the trailer's
+//!   heading; the row's target is a member of that pose cell drawn
+//!   uniformly, so its hitch angle varies while the label does not. A
+//!   planner's sample carries a hitch angle drawn uniformly, which its
+//!   extension does not try to reach and its goal does not check;
+//!   state labels price reaching it, pose labels do not (the README's
+//!   Table 2 measures what that does to node choice). On the car, whose
+//!   pose is its state, they are the state labels.
 //! * **Tree labels** ([`planner_labels()`], `--labels tree`): the
 //!   cost-to-come of the nodes of long obstacle-free planning runs, the
 //!   earlier procedure, kept for comparison:
@@ -49,6 +61,7 @@
 use super::search::{uniform_cost_search, Reached, SearchOptions};
 use super::{chunk_rng, dubins_cost, rows_of, tree_pairs, Labeled, Table, TreePairs};
 use indicatif::ProgressBar;
+use l4kde_core::math::wrap_angle;
 use l4kde_core::plan::{IterationLimit, Planner};
 use l4kde_core::problem::{GoalCheck, Problem, Propagation};
 use l4kde_core::rng::Rng;
@@ -60,6 +73,7 @@ use l4kde_core::system::{PositionGoal, System};
 use l4kde_core::tree::{Node, Tree};
 use l4kde_core::world::World;
 use rayon::prelude::*;
+use std::collections::HashMap;
 
 /// Options of [`planner_labels`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,6 +187,14 @@ where
 
     /// The scales, finest first, with increasing `max_cost`.
     fn search_scales(&self) -> Vec<SearchScale>;
+
+    /// How many leading state coordinates make the system's pose, the
+    /// part of a state a goal constrains (pose labels,
+    /// [`SearchLabelOptions::pose`]); `None`: the system has no pose short
+    /// of its whole state.
+    fn pose_coordinates(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// Options of [`search_labels`].
@@ -195,6 +217,12 @@ pub struct SearchLabelOptions {
     pub max_cost: f32,
     /// Seed.
     pub seed: u64,
+    /// Pose labels: a label is the cheapest arrival, through the start,
+    /// at the target's pose ([`SearchLabeled::pose_coordinates`]: the
+    /// tractor's position and heading), whatever the rest of the state
+    /// (the trailer's heading), instead of the cost of the target state
+    /// itself (see [`search_labels`]).
+    pub pose: bool,
 }
 
 impl Default for SearchLabelOptions {
@@ -209,6 +237,7 @@ impl Default for SearchLabelOptions {
             min_cost: 0.05,
             max_cost: f32::INFINITY,
             seed: 1,
+            pose: false,
         }
     }
 }
@@ -334,11 +363,79 @@ where
                 max_states: sc.max_states,
             },
         );
-        draw_labels(opts, &reached, (lo, hi), n, rng, &mut pairs);
+        let cells = match (opts.pose, sys.pose_coordinates()) {
+            (false, _) => None,
+            (true, Some(k)) => Some(PoseCells::of(sys, &reached, &sc.resolution[..k])),
+            (true, None) => anyhow::bail!("system `{}` has no pose to label", S::NAME),
+        };
+        draw_labels(opts, &reached, (lo, hi), n, rng, &mut pairs, cells.as_ref());
     }
     let mut t = Table::for_system::<S>();
     rows_of(sys, &pairs, &mut t);
     Ok(t)
+}
+
+/// The representatives of one search grouped by the cell of their pose
+/// (the leading coordinates, at the scale's resolution; angles on the
+/// circle): the candidates of a pose label.
+#[derive(Debug)]
+struct PoseCells {
+    /// Per representative, its cell.
+    cell_of: Vec<u32>,
+    /// Per cell, its representatives in claim order (increasing cost).
+    members: Vec<Vec<u32>>,
+}
+
+impl PoseCells {
+    fn of<S: System>(sys: &S, reached: &[Reached<S::State>], resolution: &[f32]) -> PoseCells {
+        let angular = sys.angular();
+        let mut index: HashMap<Vec<i64>, u32> = HashMap::new();
+        let mut cell_of = Vec::with_capacity(reached.len());
+        let mut members: Vec<Vec<u32>> = Vec::new();
+        for (i, r) in reached.iter().enumerate() {
+            let key: Vec<i64> = r
+                .state
+                .as_ref()
+                .iter()
+                .zip(resolution)
+                .enumerate()
+                .map(|(d, (&v, &cell))| {
+                    let v = if angular.get(d).copied().unwrap_or(false) {
+                        wrap_angle(v) + core::f32::consts::PI
+                    } else {
+                        v
+                    };
+                    (v / cell).floor() as i64
+                })
+                .collect();
+            let fresh = members.len() as u32;
+            let c = *index.entry(key).or_insert(fresh);
+            if c == fresh {
+                members.push(Vec::new());
+            }
+            members[c as usize].push(i as u32);
+            cell_of.push(c);
+        }
+        PoseCells { cell_of, members }
+    }
+}
+
+/// Whether representative `m` is `a` or lies below it on the search's
+/// paths (a parent is always claimed before its children, so the walk
+/// stops once it passes below `a`'s index).
+fn descends_from<X>(reached: &[Reached<X>], mut m: u32, a: u32) -> bool {
+    loop {
+        if m == a {
+            return true;
+        }
+        if m < a {
+            return false;
+        }
+        match reached.get(m as usize).and_then(|r| r.parent) {
+            Some(p) => m = p,
+            None => return false,
+        }
+    }
 }
 
 /// Draws `n` labels of `reached` with costs in `(lo, hi]` into `pairs`.
@@ -349,6 +446,7 @@ fn draw_labels<X: Copy>(
     n: usize,
     rng: &mut Rng,
     pairs: &mut Vec<(X, X, f32)>,
+    pose: Option<&PoseCells>,
 ) {
     let Some(root) = reached.first() else {
         return;
@@ -416,7 +514,7 @@ fn draw_labels<X: Copy>(
         left -= 1;
         let x = &reached[i as usize];
         // The proper ancestors of x, nearest first (the root excluded).
-        let mut start = (root.state, 0.0f32);
+        let mut start = (root.state, 0.0f32, 0u32);
         if rng.chance(opts.ancestor_share) {
             let mut chain = Vec::new();
             let mut p = x.parent;
@@ -425,14 +523,33 @@ fn draw_labels<X: Copy>(
                     break;
                 }
                 let a = &reached[k as usize];
-                chain.push((a.state, a.cost));
+                chain.push((a.state, a.cost, k));
                 p = a.parent;
             }
             if !chain.is_empty() {
                 start = chain[rng.below(chain.len() as u32) as usize];
             }
         }
-        pairs.push((start.0, x.state, x.cost - start.1));
+        match pose {
+            None => pairs.push((start.0, x.state, x.cost - start.1)),
+            Some(cells) => {
+                // The cheapest member of x's pose cell reached through the
+                // start (x itself is one), and as the target a member drawn
+                // uniformly, so that the rest of its state varies (by a
+                // generator of its own, so that the draws of x and the
+                // starts are those of the state labels).
+                let members = &cells.members[cells.cell_of[i as usize] as usize];
+                let best = members
+                    .iter()
+                    .map(|&m| &reached[m as usize])
+                    .zip(members)
+                    .filter(|(r, &m)| r.cost < x.cost && descends_from(reached, m, start.2))
+                    .map(|(r, _)| r.cost)
+                    .fold(x.cost, f32::min);
+                let target = members[Rng::seed(u64::from(i)).below(members.len() as u32) as usize];
+                pairs.push((start.0, reached[target as usize].state, best - start.1));
+            }
+        }
     }
 }
 
@@ -490,6 +607,11 @@ impl SearchLabeled for DubinsCar {
             3_000_000,
         )
     }
+
+    /// The whole state: the car's pose labels are its state labels.
+    fn pose_coordinates(&self) -> Option<usize> {
+        Some(3)
+    }
 }
 
 impl SearchLabeled for Trailer {
@@ -510,6 +632,12 @@ impl SearchLabeled for Trailer {
             [0.1, 0.15, 0.2],
             6_000_000,
         )
+    }
+
+    /// The tractor's rear axle and heading (what a [`PositionGoal`]
+    /// checks), not the trailer's heading.
+    fn pose_coordinates(&self) -> Option<usize> {
+        Some(3)
     }
 }
 
@@ -895,6 +1023,96 @@ mod tests {
         };
         let t1 = search_labels(&one, make, &pb).unwrap();
         assert_eq!(t1.data, search_labels(&one, make, &pb).unwrap().data);
+    }
+
+    /// Pose labels on a hand-made search: the cheapest member of the
+    /// target's pose cell that descends from the start, whichever member
+    /// is the target; state labels are the target's own cost.
+    #[test]
+    fn pose_labels_take_the_cheapest_arrival_at_the_pose_through_the_start() {
+        // Representatives 2 and 3 share a pose cell (0.2 m, 0.15 rad)
+        // with different trailer headings; 2 is reached straight from the
+        // root and is the cheaper arrival, 3 through 1.
+        let r = |state: [f32; 4], cost: f32, parent: Option<u32>| Reached {
+            state,
+            cost,
+            parent,
+        };
+        let reached = [
+            r([0.0, 0.0, 0.0, 0.0], 0.0, None),
+            r([1.0, 0.0, 0.0, 0.0], 1.0, Some(0)),
+            r([2.03, 0.06, 0.03, -0.3], 1.8, Some(0)),
+            r([2.02, 0.05, 0.02, 0.3], 2.0, Some(1)),
+            r([4.0, 0.0, 0.0, 0.0], 4.0, Some(2)),
+        ];
+        let trailer = Trailer::new(TrailerParams::default()).unwrap();
+        let cells = PoseCells::of(&trailer, &reached, &[0.2, 0.2, 0.15]);
+        assert_eq!(cells.cell_of[2], cells.cell_of[3]);
+        assert_eq!(cells.members.len(), 4);
+        assert!(descends_from(&reached, 4, 2) && descends_from(&reached, 3, 0));
+        assert!(!descends_from(&reached, 2, 1) && !descends_from(&reached, 3, 2));
+        for (ancestors, seed) in [(0.0, 1), (1.0, 2), (0.5, 3)] {
+            let opts = SearchLabelOptions {
+                ancestor_share: ancestors,
+                uniform_share: 1.0,
+                pose: true,
+                ..SearchLabelOptions::default()
+            };
+            let mut pairs = Vec::new();
+            let mut rng = Rng::seed(seed);
+            for _ in 0..20 {
+                draw_labels(
+                    &opts,
+                    &reached,
+                    (0.5, 5.0),
+                    4,
+                    &mut rng,
+                    &mut pairs,
+                    Some(&cells),
+                );
+            }
+            assert_eq!(pairs.len(), 80);
+            let mut seen = [false; 3];
+            for (a, b, label) in &pairs {
+                let in_cell = b[0] > 2.0 && b[0] < 2.1;
+                let cost = |x: &[f32; 4]| reached.iter().find(|r| r.state == *x).unwrap().cost;
+                let want = match (a[0], in_cell) {
+                    // From the root: 2's cost, whichever member is the target.
+                    (0.0, true) => 1.8,
+                    // From 1: only 3 is reached through it.
+                    (1.0, true) => 1.0,
+                    (_, false) => cost(b) - cost(a),
+                    _ => unreachable!("{a:?} → {b:?}"),
+                };
+                assert_eq!(*label, want, "{a:?} → {b:?}");
+                seen[0] |= in_cell && b[3] > 0.0;
+                seen[1] |= in_cell && b[3] < 0.0;
+                seen[2] |= a[0] == 1.0 && in_cell;
+            }
+            // Both members serve as targets; ancestors start some labels.
+            assert!(seen[0] && seen[1], "{seen:?}");
+            assert_eq!(seen[2], ancestors > 0.0, "{seen:?}");
+        }
+        // Without pose cells the labels are the targets' own costs.
+        let mut pairs = Vec::new();
+        let opts = SearchLabelOptions {
+            ancestor_share: 0.0,
+            uniform_share: 1.0,
+            ..SearchLabelOptions::default()
+        };
+        draw_labels(
+            &opts,
+            &reached,
+            (0.5, 5.0),
+            4,
+            &mut Rng::seed(1),
+            &mut pairs,
+            None,
+        );
+        for (_, b, label) in &pairs {
+            let own = reached.iter().find(|x| x.state == *b).unwrap().cost;
+            assert_eq!(*label, own);
+        }
     }
 
     /// The trailer's time lower bound (the tractor's Dubins time) never
