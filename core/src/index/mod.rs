@@ -209,7 +209,11 @@ impl<X: Vector> Metric<X> {
     /// are measured on the circle. Never above the exact distance of a point
     /// in the box, float rounding included (a relative slack of 2⁻¹⁸ is
     /// taken off); 0 for a box with a NaN bound.
-    #[inline]
+    ///
+    /// Always inlined: it is the Euclidean search's cell bound, and left to
+    /// the compiler's choice it stayed a call in some builds of the shell
+    /// (the same code took 3.6 % more instructions to select, callgrind).
+    #[inline(always)]
     pub fn box_distance(&self, lo: &X, hi: &X, target: &X) -> f32 {
         let (lo, hi, t, w) = (
             lo.as_ref(),
