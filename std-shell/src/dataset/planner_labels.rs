@@ -58,10 +58,9 @@
 //! seeded from `(seed, root index)`, and concatenated in order:
 //! deterministic for a seed.
 
-use super::search::{uniform_cost_search, Reached, SearchOptions};
+use super::search::{cell_key, uniform_cost_search, CellMap, Reached, SearchOptions};
 use super::{chunk_rng, dubins_cost, rows_of, tree_pairs, Labeled, Table, TreePairs};
 use indicatif::ProgressBar;
-use l4kde_core::math::wrap_angle;
 use l4kde_core::plan::{IterationLimit, Planner};
 use l4kde_core::problem::{GoalCheck, Problem, Propagation};
 use l4kde_core::rng::Rng;
@@ -73,7 +72,6 @@ use l4kde_core::system::{PositionGoal, System};
 use l4kde_core::tree::{Node, Tree};
 use l4kde_core::world::World;
 use rayon::prelude::*;
-use std::collections::HashMap;
 
 /// Options of [`planner_labels`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -387,29 +385,18 @@ struct PoseCells {
 }
 
 impl PoseCells {
+    /// The cells of the first `resolution.len()` coordinates, as the search
+    /// keys its own ([`cell_key`]).
     fn of<S: System>(sys: &S, reached: &[Reached<S::State>], resolution: &[f32]) -> PoseCells {
         let angular = sys.angular();
-        let mut index: HashMap<Vec<i64>, u32> = HashMap::new();
+        let mut index = CellMap::<u32>::default();
         let mut cell_of = Vec::with_capacity(reached.len());
         let mut members: Vec<Vec<u32>> = Vec::new();
         for (i, r) in reached.iter().enumerate() {
-            let key: Vec<i64> = r
-                .state
-                .as_ref()
-                .iter()
-                .zip(resolution)
-                .enumerate()
-                .map(|(d, (&v, &cell))| {
-                    let v = if angular.get(d).copied().unwrap_or(false) {
-                        wrap_angle(v) + core::f32::consts::PI
-                    } else {
-                        v
-                    };
-                    (v / cell).floor() as i64
-                })
-                .collect();
             let fresh = members.len() as u32;
-            let c = *index.entry(key).or_insert(fresh);
+            let c = *index
+                .entry(cell_key(r.state.as_ref(), resolution, angular))
+                .or_insert(fresh);
             if c == fresh {
                 members.push(Vec::new());
             }

@@ -63,7 +63,7 @@ pub struct Reached<X> {
 
 /// A 64-bit mixing hasher for the packed cell keys (SplitMix64's finaliser).
 #[derive(Default)]
-struct CellHasher(u64);
+pub(super) struct CellHasher(u64);
 
 impl Hasher for CellHasher {
     fn finish(&self) -> u64 {
@@ -84,11 +84,12 @@ impl Hasher for CellHasher {
     }
 }
 
-type CellMap<V> = HashMap<u64, V, BuildHasherDefault<CellHasher>>;
+/// A map from packed cell keys ([`cell_key`]).
+pub(super) type CellMap<V> = HashMap<u64, V, BuildHasherDefault<CellHasher>>;
 
 /// The cell of `x`: each coordinate's index `floor(x / res)` (an angle's
 /// wrapped into `[0, round(2π / res))`), 16 bits each, packed.
-fn cell_key(x: &[f32], res: &[f32], angular: &[bool]) -> u64 {
+pub(super) fn cell_key(x: &[f32], res: &[f32], angular: &[bool]) -> u64 {
     let mut key = 0u64;
     for (i, (&v, &r)) in x.iter().zip(res).enumerate() {
         let idx = if angular.get(i).copied().unwrap_or(false) {
