@@ -53,22 +53,7 @@ impl<S: System> TransitionScorer<S> for BoundScorer {
         to: &PreparedState<S::State>,
         out: &mut [f32],
     ) {
-        system.time_lower_bounds_prepared(
-            from,
-            prepared,
-            &to.state,
-            &to.prepared,
-            out,
-            f32::INFINITY,
-        );
-        system.refine_time_lower_bounds(
-            from,
-            prepared,
-            &to.state,
-            &to.prepared,
-            out,
-            f32::INFINITY,
-        );
+        super::raised_time_bounds(system, from, prepared, to, out);
     }
 
     /// The score is the bound the caller computed, except that a NaN

@@ -118,8 +118,7 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
     ) {
         // The clamps first (the bound, raised to the six-word bound), four
         // or eight lanes at a time, then the Dubins lengths.
-        car.time_lower_bounds_prepared(from, prepared, &to.state, &to.prepared, out, f32::INFINITY);
-        car.refine_time_lower_bounds(from, prepared, &to.state, &to.prepared, out, f32::INFINITY);
+        super::raised_time_bounds(car, from, prepared, to, out);
         for (o, x) in out.iter_mut().zip(from) {
             *o = dubins_time_above(car, x, &to.state, *o);
         }

@@ -133,22 +133,7 @@ impl<'w> LearnedScorer<'w> {
             if GIVEN {
                 lb[..n].copy_from_slice(os);
             } else {
-                system.time_lower_bounds_prepared(
-                    &xs[..n],
-                    &ps[..n],
-                    &to.state,
-                    &to.prepared,
-                    &mut lb[..n],
-                    f32::INFINITY,
-                );
-                system.refine_time_lower_bounds(
-                    &xs[..n],
-                    &ps[..n],
-                    &to.state,
-                    &to.prepared,
-                    &mut lb[..n],
-                    f32::INFINITY,
-                );
+                super::raised_time_bounds(system, &xs[..n], &ps[..n], to, &mut lb[..n]);
             }
             if usable {
                 for ((f, x), p) in feats.iter_mut().zip(xs).zip(ps) {

@@ -143,6 +143,23 @@ macro_rules! system_time_bounds {
 }
 pub(crate) use system_time_bounds;
 
+/// Each `out[i]`: the system's time lower bound from `from[i]` (prepared
+/// `prepared[i]`) to `to`, raised where the system has a tighter one
+/// ([`System::refine_time_lower_bounds`]), both exact (no limit): the
+/// clamp of the learned and exact scores, and the bound selector's score.
+#[inline]
+pub(crate) fn raised_time_bounds<S: System>(
+    system: &S,
+    from: &[S::State],
+    prepared: &[Prepared],
+    to: &PreparedState<S::State>,
+    out: &mut [f32],
+) {
+    let (t, pt) = (&to.state, &to.prepared);
+    system.time_lower_bounds_prepared(from, prepared, t, pt, out, f32::INFINITY);
+    system.refine_time_lower_bounds(from, prepared, t, pt, out, f32::INFINITY);
+}
+
 /// The tree type of a system.
 pub type TreeOf<'s, S> = Tree<'s, <S as System>::State, <S as System>::Control>;
 
