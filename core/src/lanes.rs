@@ -23,8 +23,13 @@
 //!
 //! On x86-64 CPUs with AVX2 (detected once with `cpuid`, see
 //! [`crate::nn::simd`]) the Dubins node bound, the hottest of them, runs
-//! eight lanes per instruction (`F32x8`, crate-internal): the same
-//! operations on wider registers, so the same bits again. Its operations
+//! eight lanes per instruction (`F32x8`, crate-internal), and on CPUs
+//! with AVX-512 sixteen (`F32x16`, masks in opmask registers): the same
+//! operations on wider registers, so the same bits again. On an AMD Zen 5
+//! EPYC, whose 512-bit units are full width, sixteen lanes took 8.6 % off
+//! the wall time of learned RRT on the parking pocket at Ω = 0.5 and 6.6 %
+//! on the trailer's walls (`scripts/ab-wall.sh`, 20 seeds × 3, the same
+//! trees), where the node bound was 27 % and 17 % of it (`perf`). Its operations
 //! are inlined into one `#[target_feature(enable = "avx2")]` function
 //! each; the generic code they run in therefore avoids closures, which
 //! would be compiled as separate functions without AVX and call every
@@ -35,6 +40,58 @@
 //! image by 14 KB, past its 256 KB of flash.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// The four arithmetic operators of a register type `$t(reg)`, each one
+/// intrinsic (`$add`, `$sub`, `$mul`, `$div`) inlined into its caller.
+#[cfg(target_arch = "x86_64")]
+macro_rules! register_arithmetic {
+    ($t:ident, $add:ident, $sub:ident, $mul:ident, $div:ident) => {
+        register_arithmetic!(@op $t, Add, add, $add);
+        register_arithmetic!(@op $t, Sub, sub, $sub);
+        register_arithmetic!(@op $t, Mul, mul, $mul);
+        register_arithmetic!(@op $t, Div, div, $div);
+    };
+    (@op $t:ident, $tr:ident, $f:ident, $op:ident) => {
+        impl $tr for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn $f(self, o: $t) -> $t {
+                // SAFETY: see the type's safety note: only reached on
+                // CPUs with the intrinsic's target feature.
+                $t(unsafe { $op(self.0, o.0) })
+            }
+        }
+    };
+}
+
+/// [`Packed`] for a register type `$t(reg)` of `$n` lanes, loaded and
+/// stored with the unaligned intrinsics `$load` and `$store`.
+#[cfg(target_arch = "x86_64")]
+macro_rules! register_packed {
+    ($t:ident, $n:literal, $load:ident, $store:ident) => {
+        // SAFETY: see the type's safety note (only reached on CPUs with
+        // the intrinsics' target feature); loads and stores touch exactly
+        // the `$n` elements of the arrays passed.
+        impl Packed for $t {
+            const WIDTH: usize = $n;
+            type Array = [f32; $n];
+            #[inline(always)]
+            fn array(v: f32) -> [f32; $n] {
+                [v; $n]
+            }
+            #[inline(always)]
+            fn load(a: &[f32; $n]) -> Self {
+                $t(unsafe { $load(a.as_ptr()) })
+            }
+            #[inline(always)]
+            fn store(self) -> [f32; $n] {
+                let mut a = [0.0f32; $n];
+                unsafe { $store(a.as_mut_ptr(), self.0) };
+                a
+            }
+        }
+    };
+}
 
 /// One `f32` or a fixed group of them, with the operations of the module
 /// docs.
@@ -146,20 +203,33 @@ pub use imp::F32x4;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use wide::F32x8;
 
-/// Lanes that load from and store to the front of an 8-element array, so
-/// that one loop over chunks of [`Packed::WIDTH`] elements serves every
-/// width.
+#[cfg(target_arch = "x86_64")]
+pub(crate) use wide16::F32x16;
+
+/// Lanes that load from and store to the front of an array of at least
+/// [`Packed::WIDTH`] elements ([`Packed::Array`]), so that one loop over
+/// chunks of [`Packed::WIDTH`] elements serves every width.
 pub(crate) trait Packed: Lanes {
     /// Number of lanes.
     const WIDTH: usize;
+    /// The array the lanes load from and store to: 8 elements for four
+    /// and eight lanes, 16 for sixteen.
+    type Array: Copy + AsRef<[f32]> + AsMut<[f32]>;
+    /// An array with every element `v`.
+    fn array(v: f32) -> Self::Array;
     /// The first [`Packed::WIDTH`] elements of `a`.
-    fn load(a: &[f32; 8]) -> Self;
+    fn load(a: &Self::Array) -> Self;
     /// The lanes, in the first [`Packed::WIDTH`] elements (the rest 0).
-    fn store(self) -> [f32; 8];
+    fn store(self) -> Self::Array;
 }
 
 impl Packed for F32x4 {
     const WIDTH: usize = 4;
+    type Array = [f32; 8];
+    #[inline(always)]
+    fn array(v: f32) -> [f32; 8] {
+        [v; 8]
+    }
     #[inline(always)]
     fn load(a: &[f32; 8]) -> Self {
         F32x4::from_array([a[0], a[1], a[2], a[3]])
@@ -205,37 +275,16 @@ mod wide {
     pub(crate) struct F32x8(__m256);
 
     // SAFETY (every block below): only reached on CPUs with AVX (see the
-    // type's docs); loads and stores touch exactly the eight `f32` of the
-    // arrays passed.
-    impl Packed for F32x8 {
-        const WIDTH: usize = 8;
-        #[inline(always)]
-        fn load(a: &[f32; 8]) -> Self {
-            F32x8(unsafe { _mm256_loadu_ps(a.as_ptr()) })
-        }
-        #[inline(always)]
-        fn store(self) -> [f32; 8] {
-            let mut a = [0.0f32; 8];
-            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), self.0) };
-            a
-        }
-    }
+    // type's docs).
+    register_packed!(F32x8, 8, _mm256_loadu_ps, _mm256_storeu_ps);
 
-    macro_rules! binop {
-        ($tr:ident, $f:ident, $op:ident) => {
-            impl $tr for F32x8 {
-                type Output = F32x8;
-                #[inline(always)]
-                fn $f(self, o: F32x8) -> F32x8 {
-                    F32x8(unsafe { $op(self.0, o.0) })
-                }
-            }
-        };
-    }
-    binop!(Add, add, _mm256_add_ps);
-    binop!(Sub, sub, _mm256_sub_ps);
-    binop!(Mul, mul, _mm256_mul_ps);
-    binop!(Div, div, _mm256_div_ps);
+    register_arithmetic!(
+        F32x8,
+        _mm256_add_ps,
+        _mm256_sub_ps,
+        _mm256_mul_ps,
+        _mm256_div_ps
+    );
 
     impl Neg for F32x8 {
         type Output = F32x8;
@@ -308,6 +357,126 @@ mod wide {
     }
 }
 
+/// Whether this CPU runs [`F32x16`] (AVX-512F and AVX-512BW, detected
+/// once with `cpuid`, as for the network's 512-bit kernels).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn wider_lanes() -> bool {
+    crate::nn::simd::cpu::supports(crate::nn::simd::Kernel::Avx512)
+}
+
+/// Sixteen lanes in one AVX-512 register.
+///
+/// # Safety
+///
+/// As for [`F32x8`]: safe functions around AVX-512F intrinsics, inlined
+/// into their caller, used only inside `#[target_feature(enable =
+/// "avx512f")]` functions that the crate calls after [`wider_lanes`] said
+/// yes. The results are those of the SSE and scalar forms bit for bit:
+/// the same IEEE operations per lane (`vmaxps`, `vminps` pick like
+/// `maxps`, `minps` in every encoding); masks are opmask bits, set by the
+/// same ordered predicates, and a select takes each lane by its bit.
+#[cfg(target_arch = "x86_64")]
+mod wide16 {
+    use super::{Lanes, Packed};
+    use core::arch::x86_64::{
+        __m512, __mmask16, _mm512_add_ps, _mm512_and_si512, _mm512_castps_si512,
+        _mm512_castsi512_ps, _mm512_cmp_ps_mask, _mm512_div_ps, _mm512_loadu_ps,
+        _mm512_mask_blend_ps, _mm512_max_ps, _mm512_min_ps, _mm512_mul_ps, _mm512_set1_epi32,
+        _mm512_set1_ps, _mm512_sqrt_ps, _mm512_storeu_ps, _mm512_sub_ps, _mm512_xor_si512,
+        _CMP_EQ_OQ, _CMP_GE_OS, _CMP_GT_OS, _CMP_LT_OS, _CMP_UNORD_Q,
+    };
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Sixteen `f32` lanes in an AVX-512 register (see the module's safety note).
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F32x16(__m512);
+
+    // SAFETY (every block below): only reached on CPUs with AVX-512F (see
+    // the type's docs).
+    register_packed!(F32x16, 16, _mm512_loadu_ps, _mm512_storeu_ps);
+
+    register_arithmetic!(
+        F32x16,
+        _mm512_add_ps,
+        _mm512_sub_ps,
+        _mm512_mul_ps,
+        _mm512_div_ps
+    );
+
+    impl Neg for F32x16 {
+        type Output = F32x16;
+        #[inline(always)]
+        fn neg(self) -> F32x16 {
+            let bits = unsafe {
+                _mm512_xor_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(i32::MIN))
+            };
+            F32x16(unsafe { _mm512_castsi512_ps(bits) })
+        }
+    }
+
+    impl Lanes for F32x16 {
+        type Mask = __mmask16;
+
+        #[inline(always)]
+        fn splat(v: f32) -> Self {
+            F32x16(unsafe { _mm512_set1_ps(v) })
+        }
+        /// The sign bit cleared with an integer `and` (AVX-512F; the float
+        /// `and` needs AVX-512DQ).
+        #[inline(always)]
+        fn abs(self) -> Self {
+            let bits = unsafe {
+                _mm512_and_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(0x7fff_ffff))
+            };
+            F32x16(unsafe { _mm512_castsi512_ps(bits) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            F32x16(unsafe { _mm512_sqrt_ps(self.0) })
+        }
+        /// `vmaxps dst, a, b` gives `a > b ? a : b`, as `maxps`.
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            F32x16(unsafe { _mm512_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            F32x16(unsafe { _mm512_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_GE_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn is_nan(self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_UNORD_Q>(self.0, self.0) }
+        }
+        /// `vblendmps`: lane `i` from `a` where bit `i` of `m` is set,
+        /// else from `b`.
+        #[inline(always)]
+        fn select(m: __mmask16, a: Self, b: Self) -> Self {
+            F32x16(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) })
+        }
+        #[inline(always)]
+        fn any(m: __mmask16) -> bool {
+            m != 0
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod imp {
     use super::Lanes;
@@ -341,21 +510,7 @@ mod imp {
         }
     }
 
-    macro_rules! binop {
-        ($tr:ident, $f:ident, $op:ident) => {
-            impl $tr for F32x4 {
-                type Output = F32x4;
-                #[inline(always)]
-                fn $f(self, o: F32x4) -> F32x4 {
-                    F32x4(unsafe { $op(self.0, o.0) })
-                }
-            }
-        };
-    }
-    binop!(Add, add, _mm_add_ps);
-    binop!(Sub, sub, _mm_sub_ps);
-    binop!(Mul, mul, _mm_mul_ps);
-    binop!(Div, div, _mm_div_ps);
+    register_arithmetic!(F32x4, _mm_add_ps, _mm_sub_ps, _mm_mul_ps, _mm_div_ps);
 
     impl Neg for F32x4 {
         type Output = F32x4;
@@ -653,91 +808,114 @@ mod tests {
         assert_eq!(Lanes::max(-0.0f32, 0.0).to_bits(), 0.0f32.to_bits());
         assert_eq!(Lanes::max(0.0f32, -0.0).to_bits(), (-0.0f32).to_bits());
     }
-    /// Every operation of [`F32x8`] on eight random or special pairs,
-    /// against the scalar one per lane, inside an AVX2 function (the only
-    /// place the type may run).
+    /// A test that every operation of `$t` (`$n` lanes) on random or
+    /// special pairs equals the scalar one per lane, run inside a
+    /// `$feature` function (the only place the type may run) on CPUs where
+    /// `$detect()` says it can.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn eight_lanes_equal_eight_scalars_bit_for_bit() {
-        /// Each operation's eight lanes, then the masks as 1/0 lanes.
-        #[target_feature(enable = "avx2")]
-        unsafe fn ops(a: &[f32; 8], b: &[f32; 8]) -> [[f32; 8]; 13] {
-            let (va, vb) = (F32x8::load(a), F32x8::load(b));
-            let (one, zero) = (F32x8::splat(1.0), F32x8::splat(0.0));
-            let mask = |m| F32x8::select(m, one, zero).store();
-            [
-                (va + vb).store(),
-                (va - vb).store(),
-                (va * vb).store(),
-                (va / vb).store(),
-                va.max(vb).store(),
-                va.min(vb).store(),
-                va.abs().sqrt().store(),
-                (-va).store(),
-                mask(va.lt(vb)),
-                mask(va.gt(vb)),
-                mask(va.ge(vb)),
-                mask(va.eq(vb)),
-                mask(va.is_nan()),
-            ]
-        }
-        if !wide_lanes() {
-            // Nothing to compare on a CPU without AVX2: the type never runs.
-            return;
-        }
-        let scalar: [fn(f32, f32) -> f32; 13] = [
-            |x, y| x + y,
-            |x, y| x - y,
-            |x, y| x * y,
-            |x, y| x / y,
-            Lanes::max,
-            Lanes::min,
-            |x, _| Lanes::sqrt(Lanes::abs(x)),
-            |x, _| -x,
-            |x, y| f32::from(u8::from(x < y)),
-            |x, y| f32::from(u8::from(x > y)),
-            |x, y| f32::from(u8::from(x >= y)),
-            |x, y| f32::from(u8::from(x == y)),
-            |x, _| f32::from(u8::from(x.is_nan())),
-        ];
-        let mut rng = crate::rng::Rng::seed(22);
-        for round in 0..20_000 {
-            let mut a = [0.0f32; 8];
-            let mut b = [0.0f32; 8];
-            for k in 0..8 {
-                a[k] = if round % 3 == 0 {
-                    SPECIAL[rng.below(12) as usize]
-                } else {
-                    rng.range(-10.0, 10.0)
-                };
-                b[k] = if round % 5 == 0 {
-                    SPECIAL[rng.below(12) as usize]
-                } else {
-                    rng.range(-10.0, 10.0)
-                };
-            }
-            // SAFETY: the CPU runs AVX2 (checked above).
-            let got = unsafe { ops(&a, &b) };
-            for (i, (lanes, f)) in got.iter().zip(scalar).enumerate() {
-                for k in 0..8 {
-                    assert_eq!(
-                        lanes[k].to_bits(),
-                        f(a[k], b[k]).to_bits(),
-                        "op {i}: {} {}",
-                        a[k],
-                        b[k]
-                    );
+    macro_rules! lanes_equal_scalars {
+        ($name:ident, $t:ident, $n:literal, $feature:literal, $detect:ident, $seed:literal) => {
+            #[test]
+            fn $name() {
+                /// Each operation's lanes, then the masks as 1/0 lanes.
+                #[target_feature(enable = $feature)]
+                unsafe fn ops(a: &[f32; $n], b: &[f32; $n]) -> [[f32; $n]; 13] {
+                    let (va, vb) = ($t::load(a), $t::load(b));
+                    let (one, zero) = ($t::splat(1.0), $t::splat(0.0));
+                    let mask = |m| $t::select(m, one, zero).store();
+                    [
+                        (va + vb).store(),
+                        (va - vb).store(),
+                        (va * vb).store(),
+                        (va / vb).store(),
+                        va.max(vb).store(),
+                        va.min(vb).store(),
+                        va.abs().sqrt().store(),
+                        (-va).store(),
+                        mask(va.lt(vb)),
+                        mask(va.gt(vb)),
+                        mask(va.ge(vb)),
+                        mask(va.eq(vb)),
+                        mask(va.is_nan()),
+                    ]
+                }
+                #[target_feature(enable = $feature)]
+                unsafe fn any_lt(a: &[f32; $n], b: &[f32; $n]) -> bool {
+                    $t::any($t::load(a).lt($t::load(b)))
+                }
+                if !$detect() {
+                    // Nothing to compare on a CPU without the feature: the
+                    // type never runs there.
+                    return;
+                }
+                let scalar: [fn(f32, f32) -> f32; 13] = [
+                    |x, y| x + y,
+                    |x, y| x - y,
+                    |x, y| x * y,
+                    |x, y| x / y,
+                    Lanes::max,
+                    Lanes::min,
+                    |x, _| Lanes::sqrt(Lanes::abs(x)),
+                    |x, _| -x,
+                    |x, y| f32::from(u8::from(x < y)),
+                    |x, y| f32::from(u8::from(x > y)),
+                    |x, y| f32::from(u8::from(x >= y)),
+                    |x, y| f32::from(u8::from(x == y)),
+                    |x, _| f32::from(u8::from(x.is_nan())),
+                ];
+                let mut rng = crate::rng::Rng::seed($seed);
+                for round in 0..20_000 {
+                    let mut a = [0.0f32; $n];
+                    let mut b = [0.0f32; $n];
+                    for k in 0..$n {
+                        a[k] = if round % 3 == 0 {
+                            SPECIAL[rng.below(12) as usize]
+                        } else {
+                            rng.range(-10.0, 10.0)
+                        };
+                        b[k] = if round % 5 == 0 {
+                            SPECIAL[rng.below(12) as usize]
+                        } else {
+                            rng.range(-10.0, 10.0)
+                        };
+                    }
+                    // SAFETY: the CPU has the feature (checked above).
+                    let got = unsafe { ops(&a, &b) };
+                    for (i, (lanes, f)) in got.iter().zip(scalar).enumerate() {
+                        for k in 0..$n {
+                            assert_eq!(
+                                lanes[k].to_bits(),
+                                f(a[k], b[k]).to_bits(),
+                                "op {i}: {} {}",
+                                a[k],
+                                b[k]
+                            );
+                        }
+                    }
+                    // SAFETY: as above.
+                    let got_any = unsafe { any_lt(&a, &b) };
+                    assert_eq!(got_any, (0..$n).any(|k| a[k] < b[k]));
                 }
             }
-            let any = (0..8).any(|k| a[k] < b[k]);
-            // SAFETY: as above.
-            let got_any = unsafe { any_lt(&a, &b) };
-            assert_eq!(got_any, any);
-        }
-
-        #[target_feature(enable = "avx2")]
-        unsafe fn any_lt(a: &[f32; 8], b: &[f32; 8]) -> bool {
-            F32x8::any(F32x8::load(a).lt(F32x8::load(b)))
-        }
+        };
     }
+
+    #[cfg(target_arch = "x86_64")]
+    lanes_equal_scalars!(
+        eight_lanes_equal_eight_scalars_bit_for_bit,
+        F32x8,
+        8,
+        "avx2",
+        wide_lanes,
+        22
+    );
+    #[cfg(target_arch = "x86_64")]
+    lanes_equal_scalars!(
+        sixteen_lanes_equal_sixteen_scalars_bit_for_bit,
+        F32x16,
+        16,
+        "avx512f",
+        wider_lanes,
+        23
+    );
 }

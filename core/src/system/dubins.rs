@@ -921,11 +921,18 @@ trait PoseLanes {
 
 /// Runs a batch through four lanes ([`F32x4`]), or on x86-64 CPUs with
 /// AVX2 eight at a time ([`F32x8`](crate::lanes::F32x8)), the last group
-/// too however short: the same bits, as every lane computes what one
-/// scalar would.
+/// too however short, or with AVX-512 sixteen at a time
+/// ([`F32x16`](crate::lanes::F32x16)): the same bits, as every lane
+/// computes what one scalar would.
 #[cfg(any(target_arch = "x86_64", test))]
 #[inline(always)]
 fn run_lanes<B: PoseLanes>(b: &mut B) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::lanes::wider_lanes() {
+        // SAFETY: the CPU runs AVX-512F and AVX-512BW (just checked).
+        unsafe { run_lanes_wider(b) };
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
     if crate::lanes::wide_lanes() {
         // SAFETY: the CPU runs AVX2 (just checked).
@@ -947,6 +954,25 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
     // selects that is faster than four lanes even for one to four poses
     // (learned maze RRT: 3–6 % less wall time on Zen 1).
     b.run::<crate::lanes::F32x8>(0, b.len());
+}
+
+/// [`run_lanes`] with sixteen lanes, and eight for a last group of at
+/// most eight poses (a leaf of 20 poses: one group of each instead of two
+/// of sixteen).
+///
+/// # Safety
+/// The CPU supports AVX-512F (and AVX2, which it implies).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_lanes_wider<B: PoseLanes>(b: &mut B) {
+    let n = b.len();
+    let full = n - n % 16;
+    if n - full > 8 {
+        b.run::<crate::lanes::F32x16>(0, n);
+    } else {
+        b.run::<crate::lanes::F32x16>(0, full);
+        b.run::<crate::lanes::F32x8>(full, n);
+    }
 }
 
 /// What a [`Poses`] batch computes per pose.
@@ -1013,16 +1039,17 @@ fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bo
     let out = &mut b.out[lo..hi];
     for ((xs, ps), os) in from.chunks(w).zip(pf.chunks(w)).zip(out.chunks_mut(w)) {
         let n = xs.len().min(ps.len()).min(os.len());
-        let (mut dx, mut dy, mut ca, mut sa) = ([0.0f32; 8], [0.0f32; 8], [1.0f32; 8], [0.0f32; 8]);
-        let mut cur = [0.0f32; 8];
+        let (mut dx, mut dy, mut ca, mut sa) =
+            (V::array(0.0), V::array(0.0), V::array(1.0), V::array(0.0));
+        let mut cur = V::array(0.0);
         for k in 0..n {
             let p = xy(&xs[k]);
-            dx[k] = to[0] - p[0];
-            dy[k] = to[1] - p[1];
-            ca[k] = ps[k][0];
-            sa[k] = ps[k][1];
+            dx.as_mut()[k] = to[0] - p[0];
+            dy.as_mut()[k] = to[1] - p[1];
+            ca.as_mut()[k] = ps[k][0];
+            sa.as_mut()[k] = ps[k][1];
             if WORDS {
-                cur[k] = os[k];
+                cur.as_mut()[k] = os[k];
             }
         }
         let (ca, sa) = (V::load(&ca), V::load(&sa));
@@ -1035,7 +1062,7 @@ fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bo
             length_lower_bound_lane(V::load(&dx), V::load(&dy), ca, sa, cb, sb, rho)
         }
         .store();
-        os[..n].copy_from_slice(&t[..n]);
+        os[..n].copy_from_slice(&t.as_ref()[..n]);
     }
 }
 
@@ -1493,20 +1520,21 @@ mod tests {
         assert!(chord_only > 1_000, "{chord_only}");
     }
 
-    /// The node bound on eight lanes (AVX2, where the CPU has it), on four
-    /// and on one give the same bits, for every batch length up to 21 (full
-    /// groups of eight, rests of one to seven), random poses at ρ = 0.5, 2
-    /// and 1/π and special values: the selection and the trees cannot
+    /// The node bound on sixteen lanes (AVX-512, where the CPU has it), on
+    /// eight (AVX2), on four and on one give the same bits, for every batch
+    /// length up to 40 (full groups of sixteen and eight, rests of one to
+    /// fifteen, taken on sixteen lanes or eight), random poses at ρ = 0.5,
+    /// 2 and 1/π and special values: the selection and the trees cannot
     /// depend on the CPU.
     #[test]
     fn wide_narrow_and_scalar_node_bounds_agree_bit_for_bit() {
         let mut rng = Rng::seed(23);
-        for round in 0..3_000 {
+        for round in 0..4_000 {
             let rho = [0.5, 2.0, 1.0 / PI][round % 3];
-            let n = round % 22;
-            let (from, pf, to, pt) = random_poses::<21>(&mut rng, round, 4.0 * rho, n);
+            let n = round % 41;
+            let (from, pf, to, pt) = random_poses::<40>(&mut rng, round, 4.0 * rho, n);
             let xy = |x: &[f32; 3]| [x[0], x[1]];
-            let mut narrow = [0.0f32; 21];
+            let mut narrow = [0.0f32; 40];
             Poses {
                 from: &from[..n],
                 pf: &pf[..n],
@@ -1518,7 +1546,7 @@ mod tests {
                 bound: PoseBound::Length,
             }
             .run::<F32x4>(0, n);
-            let mut any = [0.0f32; 21];
+            let mut any = [0.0f32; 40];
             length_lower_bounds(&from[..n], &pf[..n], &to, &pt, rho, &mut any[..n]);
             for i in 0..n {
                 let one = length_lower_bound(&from[i], &pf[i], &to, &pt, rho);
@@ -1526,11 +1554,17 @@ mod tests {
                 assert_eq!(any[i].to_bits(), one.to_bits(), "dispatched, {:?}", from[i]);
             }
             #[cfg(target_arch = "x86_64")]
-            if crate::lanes::wide_lanes() {
-                let mut wide = [0.0f32; 21];
-                // SAFETY: the CPU runs AVX2 (checked).
-                unsafe {
-                    run_lanes_wide(&mut Poses {
+            {
+                let widths = [
+                    (8, crate::lanes::wide_lanes()),
+                    (16, crate::lanes::wider_lanes()),
+                ];
+                for (lanes, available) in widths {
+                    if !available {
+                        continue;
+                    }
+                    let mut wide = [0.0f32; 40];
+                    let mut batch = Poses {
                         from: &from[..n],
                         pf: &pf[..n],
                         to: [to[0], to[1]],
@@ -1539,15 +1573,23 @@ mod tests {
                         out: &mut wide[..n],
                         xy: &xy,
                         bound: PoseBound::Length,
-                    })
-                };
-                for i in 0..n {
-                    assert_eq!(
-                        wide[i].to_bits(),
-                        narrow[i].to_bits(),
-                        "8 lanes, {:?}",
-                        from[i]
-                    );
+                    };
+                    // SAFETY: the CPU has the width's features (checked).
+                    unsafe {
+                        if lanes == 16 {
+                            run_lanes_wider(&mut batch)
+                        } else {
+                            run_lanes_wide(&mut batch)
+                        }
+                    };
+                    for i in 0..n {
+                        assert_eq!(
+                            wide[i].to_bits(),
+                            narrow[i].to_bits(),
+                            "{lanes} lanes, {:?}",
+                            from[i]
+                        );
+                    }
                 }
             }
         }

@@ -662,7 +662,9 @@ mod tests {
     fn batches_give_the_bits_of_one_pose_at_a_time() {
         let mut rng = Rng::seed(9);
         let rho = 1.7;
-        for n in 1..=21 {
+        // Up to 40 poses: on AVX-512 CPUs groups of sixteen, rests of up
+        // to eight on eight lanes, longer ones on sixteen.
+        for n in 1..=40 {
             let poses: std::vec::Vec<[f32; 3]> = (0..n)
                 .map(|_| {
                     [

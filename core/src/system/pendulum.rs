@@ -565,16 +565,16 @@ impl DoublePendulum {
         out: &mut [f32],
     ) {
         for (xs, os) in from.chunks(V::WIDTH).zip(out.chunks_mut(V::WIDTH)) {
-            let mut lanes = [[0.0f32; 8]; 4];
+            let mut lanes = [V::array(0.0); 4];
             for (k, x) in xs.iter().enumerate() {
                 for (lane, v) in lanes.iter_mut().zip(x) {
-                    lane[k] = *v;
+                    lane.as_mut()[k] = *v;
                 }
             }
             let t = self
                 .time_lower_bound_lanes(lanes.map(|l| V::load(&l)), to)
                 .store();
-            os.copy_from_slice(&t[..os.len()]);
+            os.copy_from_slice(&t.as_ref()[..os.len()]);
         }
     }
 
