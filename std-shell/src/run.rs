@@ -42,7 +42,7 @@ use l4kde_core::nn::{Mlp, WeightsError};
 use l4kde_core::plan::Status;
 use l4kde_core::prelude::*;
 use l4kde_core::select::bound::BoundScorer;
-use l4kde_core::select::indexed::{Approximation, DEFAULT_BUCKET, PREPARED_BUCKET};
+use l4kde_core::select::indexed::{prepared_bucket, Approximation, DEFAULT_BUCKET};
 use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::shadow::Shadow;
 use l4kde_core::select::TreeOf;
@@ -939,8 +939,9 @@ where
     let sys = problem.system();
     let capacity = ctx.options.capacity;
     let index_error = |e| RunError::Options(format!("cannot build the node index: {e}"));
-    let mut buffers = IndexBuffers::<S::State>::with_bucket(capacity, PREPARED_BUCKET)?;
-    let mut lists = LeafListBuffers::with_bucket::<S::State>(capacity, PREPARED_BUCKET)?;
+    let bucket = prepared_bucket();
+    let mut buffers = IndexBuffers::<S::State>::with_bucket(capacity, bucket)?;
+    let mut lists = LeafListBuffers::with_bucket::<S::State>(capacity, bucket)?;
     let mut prepared = vec![[0.0; 4]; capacity];
     let mut sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
         .map_err(index_error)?;
@@ -949,8 +950,8 @@ where
     let Some(mode) = ctx.options.shadow else {
         return with_planner(problem, &mut sel, ctx);
     };
-    let mut shadow_buffers = IndexBuffers::<S::State>::with_bucket(capacity, PREPARED_BUCKET)?;
-    let mut shadow_lists = LeafListBuffers::with_bucket::<S::State>(capacity, PREPARED_BUCKET)?;
+    let mut shadow_buffers = IndexBuffers::<S::State>::with_bucket(capacity, bucket)?;
+    let mut shadow_lists = LeafListBuffers::with_bucket::<S::State>(capacity, bucket)?;
     let mut shadow_prepared = vec![[0.0; 4]; capacity];
     let mut shadow = IndexedSelector::with_prepared(
         sys,

@@ -113,8 +113,35 @@ pub const DEFAULT_BUCKET: usize = 8;
 /// 32, 48) 32 is the only one better than 16 on every one of these runs.
 /// With the contiguous leaf lists (`KdIndex::keep_leaf_lists`), leaves of
 /// 24 and 48 took 2.7 % more and 0.4 % less wall time than 32 on learned
-/// RRT on the maze (8 seeds × 2, same process): 32 stays.
+/// RRT on the maze (8 seeds × 2, same process): 32 stays where the node
+/// bound runs eight lanes or four; see [`WIDE_PREPARED_BUCKET`] for CPUs
+/// with AVX-512.
 pub const PREPARED_BUCKET: usize = 32;
+
+/// Nodes per leaf of the learned and exact selectors' index on x86-64
+/// CPUs whose node bound runs sixteen lanes (AVX-512, see
+/// [`crate::lanes`]): there a node bound costs less against a cell bound,
+/// and larger leaves pay. On a 2-core AMD EPYC Zen 5, the same trees,
+/// 48 against 32 (`scripts/ab-wall.sh`, 20 seeds, first solutions, Ω =
+/// 0.5 for the car): learned RRT −6.6 % wall time on the trailer's walls
+/// and −8.7 % on the maze, AO-RRT −3.5 % on the open scene and −1.4 % on
+/// the trailer, SST on the forest −0.3 %; 64 and 96 gave RRT about as
+/// much but made the open scene's AO-RRT 2–4 % and the forest's SST
+/// 5 % slower. The bucket does not change the answer (the search is
+/// exact), so trees stay the same on every CPU.
+pub const WIDE_PREPARED_BUCKET: usize = 48;
+
+/// The bucket [`IndexedSelector::with_prepared`] uses on this CPU:
+/// [`WIDE_PREPARED_BUCKET`] where the node bound runs sixteen lanes, else
+/// [`PREPARED_BUCKET`]. Index buffers for such a selector are sized with
+/// it.
+pub fn prepared_bucket() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if crate::lanes::wider_lanes() {
+        return WIDE_PREPARED_BUCKET;
+    }
+    PREPARED_BUCKET
+}
 
 /// A selector that searches the spatial index with a scorer's lower bounds.
 #[derive(Debug)]
@@ -200,7 +227,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         })
     }
 
-    /// [`IndexedSelector::new`] with buckets of [`PREPARED_BUCKET`] nodes
+    /// [`IndexedSelector::new`] with buckets of [`prepared_bucket`] nodes
     /// that also keeps each node's [`Prepared`] quantities in `prepared`
     /// (one entry per node id, as many as the storage's `links`), computed
     /// once when the node is inserted, so that bounding and scoring a node
@@ -212,7 +239,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         storage: IndexStorage<'s, X>,
         prepared: &'s mut [Prepared],
     ) -> Result<Self, IndexError> {
-        Self::with_bucket(system, scorer, storage, PREPARED_BUCKET)?.keeping_prepared(prepared)
+        Self::with_bucket(system, scorer, storage, prepared_bucket())?.keeping_prepared(prepared)
     }
 
     /// This selector, keeping the nodes' [`Prepared`] quantities in
@@ -478,7 +505,7 @@ fn query_target<S: System>(
 }
 
 /// Nodes of a leaf bounded together: as many as the search hands over at
-/// once (a whole leaf of [`PREPARED_BUCKET`] on a host).
+/// once (up to a whole leaf of [`PREPARED_BUCKET`] on a host).
 const LEAF_BATCH: usize = crate::index::LEAF_CHUNK;
 
 /// The working arrays of a query: the candidates collected for the next
