@@ -174,6 +174,63 @@ fn box_bounds_never_exceed_the_bound_of_a_point_in_the_box() {
 }
 
 #[test]
+fn cell_bounds_near_the_targets_turning_circles_stay_below_every_pose() {
+    // The car's cell bound is tightest, and its margins thinnest, for
+    // small cells just outside the target's turning circles (the backward
+    // tangent) and for turns near 0 or a full turn. Cells are drawn there
+    // (centres 1 to 1.5 ρ from a circle's centre, or anywhere within 4 ρ),
+    // of every heading width, and the cell bound must stay below the node
+    // bound of 64 poses in each (corners and edges included).
+    let pi = core::f32::consts::PI;
+    let mut rng = Rng::seed(77);
+    for &turn_rate in &[0.5f32, 1.38, pi] {
+        let car = DubinsCar::new(DubinsParams {
+            turn_rate,
+            ..DubinsParams::default()
+        })
+        .unwrap();
+        let rho = 1.0 / turn_rate;
+        for round in 0..6_000 {
+            let th = rng.range(-pi, pi);
+            let target = [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), th];
+            let side = if rng.chance(0.5) { 1.0 } else { -1.0 };
+            let centre = [
+                target[0] - side * rho * th.sin(),
+                target[1] + side * rho * th.cos(),
+            ];
+            let (r, a) = if round % 2 == 0 {
+                (rho * rng.range(1.0, 1.5), rng.range(-pi, pi))
+            } else {
+                (rho * rng.range(0.0, 4.0), rng.range(-pi, pi))
+            };
+            let c = [centre[0] + r * a.cos(), centre[1] + r * a.sin()];
+            let w = rho * [0.01f32, 0.05, 0.2, 0.6][round % 4];
+            let hw = [0.01f32, 0.3, 1.5, 2.0 * pi][(round / 4) % 4];
+            let h0 = rng.range(-pi, pi - hw.min(2.0 * pi - 1e-3));
+            let lo = [c[0] - 0.5 * w, c[1] - 0.3 * w, h0];
+            let hi = [c[0] + 0.5 * w, c[1] + 0.7 * w, (h0 + hw).min(pi - 1e-6)];
+            let pt = car.prepare(&target);
+            let bb = car.time_lower_bound_box_prepared(&lo, &hi, &target, &pt);
+            for k in 0..64 {
+                let mut p = [0.0f32; 3];
+                for i in 0..3 {
+                    p[i] = match k % 8 {
+                        0 => lo[i],
+                        1 => hi[i],
+                        _ => rng.range(lo[i], hi[i]),
+                    };
+                }
+                let bp = car.time_lower_bound(&p, &target);
+                assert!(
+                    bb <= bp,
+                    "Ω = {turn_rate}: cell bound {bb} > node bound {bp}: cell {lo:?}..{hi:?}, pose {p:?}, target {target:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn paired_cell_bounds_equal_single_ones_bit_for_bit() {
     // Two index cells bounded together (lanes of one register on x86-64)
     // give the bits of two single calls: random cells of every size and
