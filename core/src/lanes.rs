@@ -93,6 +93,55 @@ macro_rules! register_packed {
     };
 }
 
+/// The [`Lanes`] methods that the AVX and AVX-512 types share in form:
+/// `splat`, `sqrt`, `max`, `min` (one intrinsic each) and the five
+/// comparisons through the predicate-taking `$cmp` (`vcmpps`, into a
+/// vector mask or an opmask). The ordered, signalling predicates are
+/// those of `cmpltps` and friends; which exception they raise does not
+/// change the mask. `vmaxps dst, a, b` gives `a > b ? a : b`, as `maxps`
+/// (and `vminps` likewise), in every encoding.
+#[cfg(target_arch = "x86_64")]
+macro_rules! register_lanes_common {
+    ($t:ident, $mask:ty, $set1:ident, $sqrt:ident, $max:ident, $min:ident, $cmp:ident) => {
+        #[inline(always)]
+        fn splat(v: f32) -> Self {
+            $t(unsafe { $set1(v) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            $t(unsafe { $sqrt(self.0) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            $t(unsafe { $max(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            $t(unsafe { $min(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> $mask {
+            unsafe { $cmp::<_CMP_GT_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> $mask {
+            unsafe { $cmp::<_CMP_LT_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> $mask {
+            unsafe { $cmp::<_CMP_GE_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> $mask {
+            unsafe { $cmp::<_CMP_EQ_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn is_nan(self) -> $mask {
+            unsafe { $cmp::<_CMP_UNORD_Q>(self.0, self.0) }
+        }
+    };
+}
+
 /// One `f32` or a fixed group of them, with the operations of the module
 /// docs.
 pub trait Lanes:
@@ -298,49 +347,19 @@ mod wide {
     impl Lanes for F32x8 {
         type Mask = __m256;
 
-        #[inline(always)]
-        fn splat(v: f32) -> Self {
-            F32x8(unsafe { _mm256_set1_ps(v) })
-        }
+        register_lanes_common!(
+            F32x8,
+            __m256,
+            _mm256_set1_ps,
+            _mm256_sqrt_ps,
+            _mm256_max_ps,
+            _mm256_min_ps,
+            _mm256_cmp_ps
+        );
         #[inline(always)]
         fn abs(self) -> Self {
             let mag = unsafe { _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)) };
             F32x8(unsafe { _mm256_and_ps(self.0, mag) })
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            F32x8(unsafe { _mm256_sqrt_ps(self.0) })
-        }
-        /// `vmaxps dst, a, b` gives `a > b ? a : b`, as `maxps`.
-        #[inline(always)]
-        fn max(self, o: Self) -> Self {
-            F32x8(unsafe { _mm256_max_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        fn min(self, o: Self) -> Self {
-            F32x8(unsafe { _mm256_min_ps(self.0, o.0) })
-        }
-        // The ordered, signalling predicates are those of `cmpltps` and
-        // friends; which exception they raise does not change the mask.
-        #[inline(always)]
-        fn gt(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_GT_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn lt(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_LT_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn ge(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn eq(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn is_nan(self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0) }
         }
         /// One `vblendvps`, which takes each lane by its mask's sign bit:
         /// every mask comes from a comparison (all bits of a lane set or
@@ -418,10 +437,15 @@ mod wide16 {
     impl Lanes for F32x16 {
         type Mask = __mmask16;
 
-        #[inline(always)]
-        fn splat(v: f32) -> Self {
-            F32x16(unsafe { _mm512_set1_ps(v) })
-        }
+        register_lanes_common!(
+            F32x16,
+            __mmask16,
+            _mm512_set1_ps,
+            _mm512_sqrt_ps,
+            _mm512_max_ps,
+            _mm512_min_ps,
+            _mm512_cmp_ps_mask
+        );
         /// The sign bit cleared with an integer `and` (AVX-512F; the float
         /// `and` needs AVX-512DQ).
         #[inline(always)]
@@ -430,39 +454,6 @@ mod wide16 {
                 _mm512_and_si512(_mm512_castps_si512(self.0), _mm512_set1_epi32(0x7fff_ffff))
             };
             F32x16(unsafe { _mm512_castsi512_ps(bits) })
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            F32x16(unsafe { _mm512_sqrt_ps(self.0) })
-        }
-        /// `vmaxps dst, a, b` gives `a > b ? a : b`, as `maxps`.
-        #[inline(always)]
-        fn max(self, o: Self) -> Self {
-            F32x16(unsafe { _mm512_max_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        fn min(self, o: Self) -> Self {
-            F32x16(unsafe { _mm512_min_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        fn gt(self, o: Self) -> __mmask16 {
-            unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn lt(self, o: Self) -> __mmask16 {
-            unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn ge(self, o: Self) -> __mmask16 {
-            unsafe { _mm512_cmp_ps_mask::<_CMP_GE_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn eq(self, o: Self) -> __mmask16 {
-            unsafe { _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn is_nan(self) -> __mmask16 {
-            unsafe { _mm512_cmp_ps_mask::<_CMP_UNORD_Q>(self.0, self.0) }
         }
         /// `vblendmps`: lane `i` from `a` where bit `i` of `m` is set,
         /// else from `b`.
