@@ -24,8 +24,10 @@
 //! Then, as before: for hidden widths 16, 32 and 64, per candidate over
 //! batches of 32, `Mlp::predict_batch` (on the kernel the `Mlp` chose),
 //! 32 single `Mlp::predict` calls and the whole `LearnedScorer::score_batch`
-//! (features + network + lower-bound clamp); the Euclidean scorer; and the
-//! features alone. For a load-independent figure count instructions:
+//! (features + network + lower-bound clamp, each candidate's cosine and
+//! sine computed), and in brackets `score_prepared`, which reads them from
+//! a cache as a planner's search does; the Euclidean scorer; and the
+//! features alone (cosine and sine computed). For a load-independent figure count instructions:
 //!
 //! ```text
 //! cargo bench -p l4kde --bench nn --no-run
@@ -46,6 +48,7 @@ use l4kde_core::select::euclidean::EuclideanScorer;
 use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::TransitionScorer;
 use l4kde_core::system::dubins::DubinsCar;
+use l4kde_core::system::{PreparedState, System};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -175,13 +178,22 @@ fn bench_network(label: &str, bytes: &[u8], rng: &mut Rng) {
         scorer.score_batch(&car, black_box(&from), black_box(&to), &mut out);
         black_box(&out);
     });
+    // As a planner's search scores: each node's cosine and sine read from
+    // the index's cache (prepared once, when the node was inserted).
+    let pf: Vec<_> = from.iter().map(|x| car.prepare(x)).collect();
+    let pt = PreparedState::new(&car, &to);
+    let prepared = time(|| {
+        scorer.score_prepared(&car, black_box(&from), black_box(&pf), &pt, &mut out);
+        black_box(&out);
+    });
     let n = BATCH as f64;
     println!(
-        "{label:<28} predict_batch {:7.1} ns/cand ({:<11})  predict {:7.1} ns/cand   LearnedScorer {:7.1} ns/cand",
+        "{label:<28} predict_batch {:7.1} ns/cand ({:<11})  predict {:7.1} ns/cand   LearnedScorer {:7.1} ns/cand ({:5.1} prepared)",
         batch / n,
         mlp.kernel().name(),
         single / n,
-        score / n
+        score / n,
+        prepared / n
     );
 }
 
