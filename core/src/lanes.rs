@@ -29,7 +29,10 @@
 //! EPYC, whose 512-bit units are full width, sixteen lanes took 8.6 % off
 //! the wall time of learned RRT on the parking pocket at Ω = 0.5 and 6.6 %
 //! on the trailer's walls (`scripts/ab-wall.sh`, 20 seeds × 3, the same
-//! trees), where the node bound was 27 % and 17 % of it (`perf`). Its operations
+//! trees), where the node bound was 27 % and 17 % of it (`perf`); a group
+//! of more than sixteen poses there runs on two such registers at once
+//! (`Twice`), two independent chains of instructions, which took another
+//! 4–6 % off the car's learned runs. Its operations
 //! are inlined into one `#[target_feature(enable = "avx2")]` function
 //! each; the generic code they run in therefore avoids closures, which
 //! would be compiled as separate functions without AVX and call every
@@ -290,6 +293,105 @@ impl Packed for F32x4 {
     }
 }
 
+/// Two registers of lanes side by side: every operation is applied to both
+/// halves, so each lane gets exactly the bits `V` gives it, and the halves
+/// form two independent chains of instructions that an out-of-order core
+/// interleaves. A bound is a long chain of dependent operations (square
+/// roots, divisions, polynomials); one AVX-512 register alone leaves the
+/// core's vector units waiting on its latencies. On the Zen 5 EPYC the
+/// Dubins node bound on `Twice<F32x16>` took 10 ns per pose against 15 ns
+/// on `F32x16`, and the six-word bound 15 ns against 20 ns (leaves of 48
+/// poses, a throwaway timing loop over 196 608 random poses). Four chains
+/// (`Twice<Twice<F32x16>>`) were no faster for the first and slower for
+/// the second (registers spill), and `Twice<F32x8>` for a group of 16
+/// slower than one `F32x16`.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Twice<V>(V, V);
+
+#[cfg(target_arch = "x86_64")]
+macro_rules! twice_op {
+    ($tr:ident, $f:ident) => {
+        impl<V: Lanes> $tr for Twice<V> {
+            type Output = Twice<V>;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Twice(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+twice_op!(Add, add);
+#[cfg(target_arch = "x86_64")]
+twice_op!(Sub, sub);
+#[cfg(target_arch = "x86_64")]
+twice_op!(Mul, mul);
+#[cfg(target_arch = "x86_64")]
+twice_op!(Div, div);
+
+#[cfg(target_arch = "x86_64")]
+impl<V: Lanes> Neg for Twice<V> {
+    type Output = Twice<V>;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Twice(-self.0, -self.1)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<V: Lanes> Lanes for Twice<V> {
+    type Mask = (V::Mask, V::Mask);
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        Twice(V::splat(v), V::splat(v))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Twice(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Twice(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Twice(self.0.max(o.0), self.1.max(o.1))
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        Twice(self.0.min(o.0), self.1.min(o.1))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self::Mask {
+        (self.0.gt(o.0), self.1.gt(o.1))
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        (self.0.lt(o.0), self.1.lt(o.1))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self::Mask {
+        (self.0.ge(o.0), self.1.ge(o.1))
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> Self::Mask {
+        (self.0.eq(o.0), self.1.eq(o.1))
+    }
+    #[inline(always)]
+    fn is_nan(self) -> Self::Mask {
+        (self.0.is_nan(), self.1.is_nan())
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        Twice(V::select(m.0, a.0, b.0), V::select(m.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        V::any(m.0) || V::any(m.1)
+    }
+}
+
 /// Whether this CPU runs [`F32x8`] (AVX2, detected once with `cpuid`).
 #[cfg(target_arch = "x86_64")]
 #[inline]
@@ -397,7 +499,7 @@ pub(crate) fn wider_lanes() -> bool {
 /// same ordered predicates, and a select takes each lane by its bit.
 #[cfg(target_arch = "x86_64")]
 mod wide16 {
-    use super::{Lanes, Packed};
+    use super::{Lanes, Packed, Twice};
     use core::arch::x86_64::{
         __m512, __mmask16, _mm512_add_ps, _mm512_and_si512, _mm512_castps_si512,
         _mm512_castsi512_ps, _mm512_cmp_ps_mask, _mm512_div_ps, _mm512_loadu_ps,
@@ -414,6 +516,38 @@ mod wide16 {
     // SAFETY (every block below): only reached on CPUs with AVX-512F (see
     // the type's docs).
     register_packed!(F32x16, 16, _mm512_loadu_ps, _mm512_storeu_ps);
+
+    // Two registers from and to one array of 32: elements 0–15 and 16–31.
+    impl Packed for Twice<F32x16> {
+        const WIDTH: usize = 32;
+        type Array = [f32; 32];
+        #[inline(always)]
+        fn array(v: f32) -> [f32; 32] {
+            [v; 32]
+        }
+        #[inline(always)]
+        fn load(a: &[f32; 32]) -> Self {
+            let p = a.as_ptr();
+            // In bounds: 16 elements from 0 and from 16 of 32.
+            unsafe {
+                Twice(
+                    F32x16(_mm512_loadu_ps(p)),
+                    F32x16(_mm512_loadu_ps(p.add(16))),
+                )
+            }
+        }
+        #[inline(always)]
+        fn store(self) -> [f32; 32] {
+            let mut a = [0.0f32; 32];
+            let p = a.as_mut_ptr();
+            // In bounds: as in `load`.
+            unsafe {
+                _mm512_storeu_ps(p, (self.0).0);
+                _mm512_storeu_ps(p.add(16), (self.1).0);
+            }
+            a
+        }
+    }
 
     register_arithmetic!(
         F32x16,
@@ -899,6 +1033,18 @@ mod tests {
         "avx2",
         wide_lanes,
         22
+    );
+    /// Two registers of sixteen lanes, for `lanes_equal_scalars!`.
+    #[cfg(target_arch = "x86_64")]
+    type F32x16Pair = Twice<F32x16>;
+    #[cfg(target_arch = "x86_64")]
+    lanes_equal_scalars!(
+        two_registers_of_sixteen_lanes_equal_32_scalars_bit_for_bit,
+        F32x16Pair,
+        32,
+        "avx512f",
+        wider_lanes,
+        24
     );
     #[cfg(target_arch = "x86_64")]
     lanes_equal_scalars!(

@@ -312,7 +312,7 @@ fn batched_dubins_bounds_equal_single_ones_bit_for_bit() {
         })
         .unwrap();
         for round in 0..3000 {
-            let n = 1 + round % 23;
+            let n = 1 + round % 72;
             let span = [0.01, 1.0, 10.0, 1e4][round % 4];
             let to = random_pose(&mut rng, span);
             let mut from: Vec<[f32; 3]> = (0..n).map(|_| random_pose(&mut rng, span)).collect();
@@ -539,7 +539,7 @@ fn batched_trailer_bounds_equal_single_ones_bit_for_bit() {
     let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::MAX, f32::INFINITY, f32::NAN];
     for t in rigs() {
         for round in 0..2000 {
-            let n = 1 + round % 23;
+            let n = 1 + round % 72;
             let span = [0.01, 1.0, 10.0, 1e4][round % 4];
             let to = random_rig(&mut rng, span, &t);
             let mut from: Vec<[f32; 4]> = (0..n).map(|_| random_rig(&mut rng, span, &t)).collect();

@@ -50,7 +50,9 @@ use l4kde_core::select::TransitionScorer;
 use l4kde_core::system::dubins::DubinsCar;
 use l4kde_core::system::{PreparedState, System};
 use std::hint::black_box;
-use std::time::Instant;
+
+mod timing;
+use timing::time;
 
 const BATCH: usize = 32;
 
@@ -90,56 +92,6 @@ fn states(n: usize, rng: &mut Rng) -> Vec<[f32; 3]> {
             ]
         })
         .collect()
-}
-
-/// Nanoseconds of CPU time this thread has used (wall time where that is
-/// not available).
-fn now_ns() -> u128 {
-    #[cfg(target_os = "linux")]
-    {
-        #[repr(C)]
-        struct Timespec {
-            sec: i64,
-            nsec: i64,
-        }
-        extern "C" {
-            fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
-        }
-        const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
-        let mut t = Timespec { sec: 0, nsec: 0 };
-        // SAFETY: `clock_gettime` writes one `struct timespec` (two
-        // 64-bit fields on 64-bit Linux) through a valid pointer.
-        if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
-            return t.sec as u128 * 1_000_000_000 + t.nsec as u128;
-        }
-    }
-    use std::sync::OnceLock;
-    static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_nanos()
-}
-
-/// Best-of-7 nanoseconds per call of `f`, each run at least 30 ms long.
-fn time(mut f: impl FnMut()) -> f64 {
-    let mut iters = 1u64;
-    loop {
-        let t = now_ns();
-        for _ in 0..iters {
-            f();
-        }
-        if now_ns() - t >= 30_000_000 {
-            break;
-        }
-        iters *= 2;
-    }
-    (0..7)
-        .map(|_| {
-            let t = now_ns();
-            for _ in 0..iters {
-                f();
-            }
-            (now_ns() - t) as f64 / iters as f64
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 fn network(widths: &[usize], rng: &mut Rng) -> Vec<u8> {
@@ -316,7 +268,7 @@ fn bench_kernels(peaks: &[(Kernel, f64)]) {
 /// Measured clock and instruction throughputs (x86-64 only).
 #[cfg(target_arch = "x86_64")]
 mod peak {
-    use super::now_ns;
+    use super::timing::now_ns;
     use l4kde_core::nn::Kernel;
     use std::arch::asm;
 
@@ -515,12 +467,7 @@ fn main() {
         count(kernel, batch, calls);
         return;
     }
-    let supported: Vec<&str> = Kernel::ALL
-        .iter()
-        .filter(|k| k.is_supported())
-        .map(|k| k.name())
-        .collect();
-    println!("kernels this CPU runs: {}", supported.join(", "));
+    timing::print_cpu_kernels();
     #[cfg(target_arch = "x86_64")]
     let peaks = peak::report();
     #[cfg(not(target_arch = "x86_64"))]

@@ -956,9 +956,18 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
     b.run::<crate::lanes::F32x8>(0, b.len());
 }
 
-/// [`run_lanes`] with sixteen lanes, and eight for a last group of at
-/// most eight poses (a leaf of 20 poses: one group of each instead of two
-/// of sixteen).
+/// [`run_lanes`] on AVX-512: groups of 32 poses on two registers of
+/// sixteen lanes at once ([`Twice`](crate::lanes::Twice), two independent
+/// chains), a last group of 17–31 poses there too (padded), of 9–16 on
+/// sixteen lanes and of at most eight on eight (a leaf of 48 poses: one
+/// pair and one register; of 20: a padded pair). Against sixteen lanes
+/// one group at a time, in the same process with the same trees
+/// (`scripts/ab-wall.sh`, Zen 5, both orders): learned RRT on the pocket
+/// at Ω = 0.5 −5.4 % and −4.1 % (40 seeds × 3), on the maze −5.0 %, SST
+/// on the forest −6.5 % (20 × 3), AO-RRT on the open scene over 40 000
+/// iterations −5.4 % and −4.9 % (3 seeds); the trailer's RRT and AO-RRT
+/// −0.6 % to +0.8 % (40 × 3, noise). Pairs only for rests of 25–31 (17–24
+/// on sixteen lanes and eight) were 1–3 % slower on the car.
 ///
 /// # Safety
 /// The CPU supports AVX-512F (and AVX2, which it implies).
@@ -966,12 +975,17 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
 #[target_feature(enable = "avx512f")]
 unsafe fn run_lanes_wider<B: PoseLanes>(b: &mut B) {
     let n = b.len();
-    let full = n - n % 16;
-    if n - full > 8 {
-        b.run::<crate::lanes::F32x16>(0, n);
+    let pairs = n - n % 32;
+    let rest = n - pairs;
+    if rest > 16 {
+        b.run::<crate::lanes::Twice<crate::lanes::F32x16>>(0, n);
     } else {
-        b.run::<crate::lanes::F32x16>(0, full);
-        b.run::<crate::lanes::F32x8>(full, n);
+        b.run::<crate::lanes::Twice<crate::lanes::F32x16>>(0, pairs);
+        if rest > 8 {
+            b.run::<crate::lanes::F32x16>(pairs, n);
+        } else {
+            b.run::<crate::lanes::F32x8>(pairs, n);
+        }
     }
 }
 
@@ -1520,10 +1534,11 @@ mod tests {
         assert!(chord_only > 1_000, "{chord_only}");
     }
 
-    /// The node bound on sixteen lanes (AVX-512, where the CPU has it), on
-    /// eight (AVX2), on four and on one give the same bits, for every batch
-    /// length up to 40 (full groups of sixteen and eight, rests of one to
-    /// fifteen, taken on sixteen lanes or eight), random poses at ρ = 0.5,
+    /// The node bound on pairs of sixteen lanes and on sixteen (AVX-512,
+    /// where the CPU has it), on eight (AVX2), on four and on one give the
+    /// same bits, for every batch length up to 72 (full pairs, rests of 17–31
+    /// taken on a padded pair, of 9–16 on sixteen lanes, of one to eight on
+    /// eight; full groups of eight and four), random poses at ρ = 0.5,
     /// 2 and 1/π and special values: the selection and the trees cannot
     /// depend on the CPU.
     #[test]
@@ -1531,10 +1546,10 @@ mod tests {
         let mut rng = Rng::seed(23);
         for round in 0..4_000 {
             let rho = [0.5, 2.0, 1.0 / PI][round % 3];
-            let n = round % 41;
-            let (from, pf, to, pt) = random_poses::<40>(&mut rng, round, 4.0 * rho, n);
+            let n = round % 73;
+            let (from, pf, to, pt) = random_poses::<72>(&mut rng, round, 4.0 * rho, n);
             let xy = |x: &[f32; 3]| [x[0], x[1]];
-            let mut narrow = [0.0f32; 40];
+            let mut narrow = [0.0f32; 72];
             Poses {
                 from: &from[..n],
                 pf: &pf[..n],
@@ -1546,7 +1561,7 @@ mod tests {
                 bound: PoseBound::Length,
             }
             .run::<F32x4>(0, n);
-            let mut any = [0.0f32; 40];
+            let mut any = [0.0f32; 72];
             length_lower_bounds(&from[..n], &pf[..n], &to, &pt, rho, &mut any[..n]);
             for i in 0..n {
                 let one = length_lower_bound(&from[i], &pf[i], &to, &pt, rho);
@@ -1563,7 +1578,7 @@ mod tests {
                     if !available {
                         continue;
                     }
-                    let mut wide = [0.0f32; 40];
+                    let mut wide = [0.0f32; 72];
                     let mut batch = Poses {
                         from: &from[..n],
                         pf: &pf[..n],

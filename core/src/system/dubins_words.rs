@@ -662,9 +662,10 @@ mod tests {
     fn batches_give_the_bits_of_one_pose_at_a_time() {
         let mut rng = Rng::seed(9);
         let rho = 1.7;
-        // Up to 40 poses: on AVX-512 CPUs groups of sixteen, rests of up
-        // to eight on eight lanes, longer ones on sixteen.
-        for n in 1..=40 {
+        // Up to 72 poses: on AVX-512 CPUs pairs of sixteen lanes, rests of
+        // 17–31 on a padded pair, of 9–16 on sixteen lanes, of up to eight
+        // on eight.
+        for n in 1..=72 {
             let poses: std::vec::Vec<[f32; 3]> = (0..n)
                 .map(|_| {
                     [
