@@ -32,6 +32,33 @@ pub fn wrap_angle(a: f32) -> f32 {
     }
 }
 
+/// `floor` on lanes, exact: the value of `libm::floorf` for every input,
+/// signed zeros included. Below 2²³ in magnitude, `(|x| + 2²³) − 2²³` is
+/// `|x|` rounded to an integer (the sum's spacing is 1), off by at most
+/// one from the floor, which the comparison corrects; at or above 2²³
+/// (and for infinities) every `f32` is already an integer.
+#[inline(always)]
+pub(crate) fn floor_lanes<V: crate::lanes::Lanes>(x: V) -> V {
+    let c = V::splat;
+    const INTEGRAL: f32 = 8_388_608.0;
+    let r = (x.abs() + c(INTEGRAL)) - c(INTEGRAL);
+    let t = V::select(x.lt(c(0.0)), -r, r);
+    let f = V::select(t.gt(x), t - c(1.0), t);
+    let whole = x.abs().ge(c(INTEGRAL));
+    V::select(whole, x, V::select(x.eq(c(0.0)), x, f))
+}
+
+/// [`wrap_angle`] on lanes (its same operations, branches as selects):
+/// the same bits for every input.
+#[inline(always)]
+pub(crate) fn wrap_angle_lanes<V: crate::lanes::Lanes>(a: V) -> V {
+    let c = V::splat;
+    let tau = c(TAU);
+    let w = a - tau * floor_lanes((a + c(PI)) / tau);
+    let w = V::select(w.ge(c(PI)), w - tau, V::select(w.lt(c(-PI)), w + tau, w));
+    V::select(a.ge(c(-PI)), V::select(a.lt(c(PI)), a, w), w)
+}
+
 /// The signed difference `a - b` of two angles, on the circle, in `[-π, π)`.
 #[inline]
 pub fn angle_diff(a: f32, b: f32) -> f32 {
@@ -190,6 +217,48 @@ pub fn finite(x: f32) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lane_floor_and_wrap_are_libms_bit_for_bit() {
+        let mut rng = crate::rng::Rng::seed(3);
+        let specials = [
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -2.5,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            16_777_217.0,
+            1e-38,
+            -1e-38,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            PI,
+            -PI,
+        ];
+        let randoms = (0..200_000).map(|i| {
+            let span = [1.0f32, 10.0, 1e4, 1e8][i % 4];
+            rng.range(-span, span)
+        });
+        for x in specials.into_iter().chain(randoms) {
+            assert_eq!(
+                floor_lanes(x).to_bits(),
+                libm::floorf(x).to_bits(),
+                "floor {x}"
+            );
+            assert_eq!(
+                wrap_angle_lanes(x).to_bits(),
+                wrap_angle(x).to_bits(),
+                "wrap {x}"
+            );
+        }
+        assert!(floor_lanes(f32::NAN).is_nan() && wrap_angle_lanes(f32::NAN).is_nan());
+    }
 
     #[test]
     fn wrap_is_half_open() {

@@ -835,16 +835,16 @@ pub(crate) fn length_lower_bounds_of<X>(
     xy: impl Fn(&X) -> [f32; 2],
 ) {
     #[cfg(target_arch = "x86_64")]
-    run_lanes(&mut Poses {
+    run_poses(
         from,
         pf,
         to,
         pt,
         rho,
         out,
-        xy: &xy,
-        bound: PoseBound::Length,
-    });
+        with_no_gap(&xy),
+        PoseBound::Length,
+    );
     // Without SIMD registers four lanes are four scalars kept in memory:
     // one pose at a time keeps them in registers (the same bits per pose).
     #[cfg(not(target_arch = "x86_64"))]
@@ -989,6 +989,42 @@ unsafe fn run_lanes_wider<B: PoseLanes>(b: &mut B) {
     }
 }
 
+/// [`run_lanes`] on a [`Poses`] batch of these fields.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn run_poses<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    out: &mut [f32],
+    xy: impl Fn(&X) -> [f32; 3],
+    bound: PoseBound,
+) {
+    run_lanes(&mut Poses {
+        from,
+        pf,
+        to,
+        pt,
+        rho,
+        out,
+        xy: &xy,
+        bound,
+    });
+}
+
+/// A position `xy` with a gap angle of 0, for the bounds without a gap term.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn with_no_gap<X>(xy: &impl Fn(&X) -> [f32; 2]) -> impl Fn(&X) -> [f32; 3] + '_ {
+    move |x| {
+        let [px, py] = xy(x);
+        [px, py, 0.0]
+    }
+}
+
 /// What a [`Poses`] batch computes per pose.
 #[cfg(any(target_arch = "x86_64", test))]
 #[derive(Clone, Copy)]
@@ -1001,11 +1037,26 @@ enum PoseBound {
         /// Factor from a length to the bound's unit.
         scale: f32,
     },
+    /// `out[i]` ← [`time_and_gap_lane`] of [`length_lower_bound`] and the
+    /// gap from the pose's third coordinate to `to_angle`
+    /// ([`time_and_gap_bounds_of`]).
+    TimeAndGap {
+        /// Top speed: the length over it is a time.
+        speed: f32,
+        /// Factor on that time (a relative slack).
+        slack: f32,
+        /// The target's angle of the gap term.
+        to_angle: f32,
+        /// Largest rate of that angle.
+        rate: f32,
+    },
 }
 
 /// The poses `(xy(from[i]), heading)` (cosine and sine the first two of
-/// `pf[i]`) against the pose `to` (`pt`), for [`run_lanes`]:
-/// [`length_lower_bounds_of`] and [`raise_to_words_of`].
+/// `pf[i]`; the third coordinate of `xy` is the angle of a gap term, read
+/// only by [`PoseBound::TimeAndGap`]) against the pose `to` (`pt`), for
+/// [`run_lanes`]: [`length_lower_bounds_of`], [`raise_to_words_of`] and
+/// [`time_and_gap_bounds_of`].
 #[cfg(any(target_arch = "x86_64", test))]
 struct Poses<'a, X, F> {
     from: &'a [X],
@@ -1019,7 +1070,7 @@ struct Poses<'a, X, F> {
 }
 
 #[cfg(any(target_arch = "x86_64", test))]
-impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Poses<'_, X, F> {
+impl<X, F: Fn(&X) -> [f32; 3]> PoseLanes for Poses<'_, X, F> {
     #[inline(always)]
     fn len(&self) -> usize {
         self.from.len().min(self.pf.len()).min(self.out.len())
@@ -1028,23 +1079,40 @@ impl<X, F: Fn(&X) -> [f32; 2]> PoseLanes for Poses<'_, X, F> {
     #[inline(always)]
     fn run<V: crate::lanes::Packed>(&mut self, lo: usize, hi: usize) {
         match self.bound {
-            PoseBound::Length => pose_lanes::<V, X, F, false>(self, lo, hi, 0.0),
-            PoseBound::Words { scale } => pose_lanes::<V, X, F, true>(self, lo, hi, scale),
+            PoseBound::Length => pose_lanes::<V, X, F, false, false>(self, lo, hi),
+            PoseBound::Words { .. } => pose_lanes::<V, X, F, true, false>(self, lo, hi),
+            PoseBound::TimeAndGap { .. } => pose_lanes::<V, X, F, false, true>(self, lo, hi),
         }
     }
 }
 
 /// [`Poses`]' work for poses `lo..hi`, `V::WIDTH` per step: offsets and
-/// headings gathered into lanes, the length bound or (`WORDS`) the bound
-/// raised to the six-word bound times `scale`, the lanes stored.
+/// headings gathered into lanes, the length bound, or (`WORDS`) the bound
+/// raised to the six-word bound times the bound's `scale`, or (`GAP`) the
+/// length's time combined with the gap term, the lanes stored.
 #[cfg(any(target_arch = "x86_64", test))]
 #[inline(always)]
-fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bool>(
+fn pose_lanes<
+    V: crate::lanes::Packed,
+    X,
+    F: Fn(&X) -> [f32; 3],
+    const WORDS: bool,
+    const GAP: bool,
+>(
     b: &mut Poses<'_, X, F>,
     lo: usize,
     hi: usize,
-    scale: f32,
 ) {
+    let (scale, speed, slack, to_angle, rate) = match b.bound {
+        PoseBound::Length => (0.0, 1.0, 1.0, 0.0, 1.0),
+        PoseBound::Words { scale } => (scale, 1.0, 1.0, 0.0, 1.0),
+        PoseBound::TimeAndGap {
+            speed,
+            slack,
+            to_angle,
+            rate,
+        } => (0.0, speed, slack, to_angle, rate),
+    };
     let w = V::WIDTH;
     let (cb, sb) = (V::splat(b.pt[0]), V::splat(b.pt[1]));
     let (to, rho, xy) = (b.to, b.rho, b.xy);
@@ -1065,6 +1133,9 @@ fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bo
             if WORDS {
                 cur.as_mut()[k] = os[k];
             }
+            if GAP {
+                cur.as_mut()[k] = to_angle - p[2];
+            }
         }
         let (ca, sa) = (V::load(&ca), V::load(&sa));
         let t = if WORDS {
@@ -1073,10 +1144,79 @@ fn pose_lanes<V: crate::lanes::Packed, X, F: Fn(&X) -> [f32; 2], const WORDS: bo
             let l = super::dubins_words::words_lower_bound_lanes(dx, dy, ca, sa, cb, sb);
             raise(V::load(&cur), l, rho * scale)
         } else {
-            length_lower_bound_lane(V::load(&dx), V::load(&dy), ca, sa, cb, sb, rho)
+            let l = length_lower_bound_lane(V::load(&dx), V::load(&dy), ca, sa, cb, sb, rho);
+            if GAP {
+                time_and_gap_lane(l, speed, slack, V::load(&cur), rate)
+            } else {
+                l
+            }
         }
         .store();
         os[..n].copy_from_slice(&t.as_ref()[..n]);
+    }
+}
+
+/// The larger of a Dubins length's time and a heading gap's time:
+///
+/// ```text
+/// max( length / speed · slack,  |wrap(gap)| / rate ),   NaN → the other,  both NaN → 0
+/// ```
+///
+/// (`wrap` into `[-π, π)`, [`wrap_angle_lanes`](crate::math::wrap_angle_lanes)),
+/// as `f32::max` would combine the two, except that of two equal values
+/// the second is kept (only the sign of a zero can differ). The trailer's
+/// bound ([`Trailer`](super::trailer::Trailer)): the tractor's Dubins time
+/// and the trailer's heading change over its largest rate. The same bits
+/// per lane for one `f32` or many.
+#[inline(always)]
+pub(crate) fn time_and_gap_lane<V: Lanes>(
+    length: V,
+    speed: f32,
+    slack: f32,
+    gap: V,
+    rate: f32,
+) -> V {
+    let c = V::splat;
+    let time = length / c(speed) * c(slack);
+    let turn = crate::math::wrap_angle_lanes(gap).abs() / c(rate);
+    let t = V::select(turn.is_nan(), time, time.max(turn));
+    V::select(t.is_nan(), c(0.0), t)
+}
+
+/// [`time_and_gap_lane`] of every pose `(xy(from[i])[..2], heading)`
+/// (cosine and sine the first two of `pf[i]`) to the pose `to` (`pt`):
+/// its [`length_lower_bound`], and the gap `to_angle − xy(from[i])[2]`,
+/// into `out[i]`; the same bits as one pose at a time, through the lanes
+/// of [`length_lower_bounds_of`].
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn time_and_gap_bounds_of<X>(
+    from: &[X],
+    pf: &[Prepared],
+    to: [f32; 2],
+    pt: &Prepared,
+    rho: f32,
+    (speed, slack): (f32, f32),
+    (to_angle, rate): (f32, f32),
+    out: &mut [f32],
+    xy: impl Fn(&X) -> [f32; 3],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let bound = PoseBound::TimeAndGap {
+            speed,
+            slack,
+            to_angle,
+            rate,
+        };
+        run_poses(from, pf, to, pt, rho, out, xy, bound);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for ((x, p), o) in from.iter().zip(pf).zip(out.iter_mut()) {
+        let q = xy(x);
+        let l =
+            length_lower_bound_scalar(to[0] - q[0], to[1] - q[1], p[0], p[1], pt[0], pt[1], rho);
+        *o = time_and_gap_lane(l, speed, slack, to_angle - q[2], rate);
     }
 }
 
@@ -1117,16 +1257,8 @@ pub(crate) fn raise_to_words_of<X>(
     #[cfg(target_arch = "x86_64")]
     {
         let _ = limit;
-        run_lanes(&mut Poses {
-            from,
-            pf,
-            to,
-            pt,
-            rho,
-            out,
-            xy: &xy,
-            bound: PoseBound::Words { scale },
-        });
+        let bound = PoseBound::Words { scale };
+        run_poses(from, pf, to, pt, rho, out, with_no_gap(&xy), bound);
     }
     // Without SIMD registers four lanes are four scalars: one pose at a
     // time through one out-of-line copy of the bound keeps the code small
@@ -1548,7 +1680,7 @@ mod tests {
             let rho = [0.5, 2.0, 1.0 / PI][round % 3];
             let n = round % 73;
             let (from, pf, to, pt) = random_poses::<72>(&mut rng, round, 4.0 * rho, n);
-            let xy = |x: &[f32; 3]| [x[0], x[1]];
+            let xy = |x: &[f32; 3]| [x[0], x[1], 0.0];
             let mut narrow = [0.0f32; 72];
             Poses {
                 from: &from[..n],
@@ -1607,6 +1739,50 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The time-and-gap combination is `f32::max` of the two times with a
+    /// NaN answered by 0 (what the trailer's bound computed one pose at a
+    /// time before it ran on lanes), bit for bit but for the sign of a
+    /// zero, over random and special lengths and gaps.
+    #[test]
+    fn time_and_gap_is_the_larger_time() {
+        let mut rng = Rng::seed(31);
+        let special = [
+            0.0f32,
+            -0.0,
+            1e-30,
+            1e30,
+            f32::NAN,
+            f32::INFINITY,
+            -PI,
+            PI,
+            7.0,
+        ];
+        for round in 0..200_000 {
+            let pick = |rng: &mut Rng, span: f32| {
+                if rng.below(4) == 0 {
+                    special[rng.below(special.len() as u32) as usize]
+                } else {
+                    rng.range(-span, span)
+                }
+            };
+            let (l, gap) = (pick(&mut rng, 20.0).abs(), pick(&mut rng, 2.0 * PI));
+            let (v, slack, rate) = ([1.0, 0.7, 3.0][round % 3], 1.0 - 1.0 / 65_536.0, 0.75);
+            let want = {
+                let t = (l / v * slack).max(crate::math::wrap_angle(gap).abs() / rate);
+                if t.is_nan() {
+                    0.0
+                } else {
+                    t
+                }
+            };
+            let got = time_and_gap_lane::<f32>(l, v, slack, gap, rate);
+            assert!(
+                got.to_bits() == want.to_bits() || (got == 0.0 && want == 0.0),
+                "length {l}, gap {gap}: {got} against {want}"
+            );
         }
     }
 

@@ -182,7 +182,7 @@
 use super::dubins::{check, ParamError};
 use super::{angle_gap, interval_gap, rk4, System};
 use crate::lanes::{F32x4, Lanes};
-use crate::math::{angle_diff, cos, sin, wrap_angle};
+use crate::math::{angle_diff, cos, floor_lanes, sin, wrap_angle, wrap_angle_lanes};
 use crate::problem::Propagation;
 use crate::rng::Rng;
 use crate::world::World;
@@ -356,32 +356,6 @@ fn finite<V: Lanes>(x: V) -> V::Mask {
     x.abs().lt(V::splat(f32::INFINITY))
 }
 
-/// `floor` on lanes, exact: the value of `libm::floorf` for every input,
-/// signed zeros included. Below 2²³ in magnitude, `(|x| + 2²³) − 2²³` is
-/// `|x|` rounded to an integer (the sum's spacing is 1), off by at most
-/// one from the floor, which the comparison corrects; at or above 2²³
-/// (and for infinities) every `f32` is already an integer.
-#[inline(always)]
-fn floor_lanes<V: Lanes>(x: V) -> V {
-    let c = V::splat;
-    const INTEGRAL: f32 = 8_388_608.0;
-    let r = (x.abs() + c(INTEGRAL)) - c(INTEGRAL);
-    let t = V::select(x.lt(c(0.0)), -r, r);
-    let f = V::select(t.gt(x), t - c(1.0), t);
-    let whole = x.abs().ge(c(INTEGRAL));
-    V::select(whole, x, V::select(x.eq(c(0.0)), x, f))
-}
-
-/// [`wrap_angle`] on lanes (its same operations, branches as selects).
-#[inline(always)]
-fn wrap_lanes<V: Lanes>(a: V) -> V {
-    let c = V::splat;
-    let tau = c(crate::math::TAU);
-    let w = a - tau * floor_lanes((a + c(PI)) / tau);
-    let w = V::select(w.ge(c(PI)), w - tau, V::select(w.lt(c(-PI)), w + tau, w));
-    V::select(a.ge(c(-PI)), V::select(a.lt(c(PI)), a, w), w)
-}
-
 /// The least `T` with `∫₀ᵀ min(w, v + a s) ds ≥ d` (`d ≥ 0`): a double
 /// integrator starting (or, in reverse, ending) at rate `v` covers `d` no
 /// sooner, whatever happens at the other end. Decreasing in `v`,
@@ -528,8 +502,8 @@ impl DoublePendulum {
         let w = c(self.params.velocity_max);
         let (acc1, acc2) = (c(self.accel[0]), c(self.accel[1]));
         let (b0, b1, b2, b3) = (c(b[0]), c(b[1]), c(b[2]), c(b[3]));
-        let d1 = wrap_lanes(b0 - a[0]);
-        let d2 = wrap_lanes(b2 - a[2]);
+        let d1 = wrap_angle_lanes(b0 - a[0]);
+        let d2 = wrap_angle_lanes(b2 - a[2]);
         let t_angle = max_num(d1.abs(), d2.abs()) / w;
         let t_rate = max_num((b1 - a[1]).abs() / acc1, (b3 - a[3]).abs() / acc2);
         let crude = max_num(t_angle, t_rate);
@@ -1078,44 +1052,6 @@ impl System for DoublePendulum {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn lane_floor_and_wrap_are_libms_bit_for_bit() {
-        let mut rng = Rng::seed(3);
-        let specials = [
-            0.0f32,
-            -0.0,
-            0.5,
-            -0.5,
-            1.5,
-            -2.5,
-            8_388_607.5,
-            -8_388_607.5,
-            8_388_608.0,
-            16_777_217.0,
-            1e-38,
-            -1e-38,
-            f32::MAX,
-            f32::MIN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            PI,
-            -PI,
-        ];
-        let randoms = (0..200_000).map(|i| {
-            let span = [1.0f32, 10.0, 1e4, 1e8][i % 4];
-            rng.range(-span, span)
-        });
-        for x in specials.into_iter().chain(randoms) {
-            assert_eq!(
-                floor_lanes(x).to_bits(),
-                libm::floorf(x).to_bits(),
-                "floor {x}"
-            );
-            assert_eq!(wrap_lanes(x).to_bits(), wrap_angle(x).to_bits(), "wrap {x}");
-        }
-        assert!(floor_lanes(f32::NAN).is_nan() && wrap_lanes(f32::NAN).is_nan());
-    }
 
     #[test]
     fn hanging_still_is_an_equilibrium() {

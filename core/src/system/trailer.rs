@@ -84,6 +84,15 @@
 //! * **the trailer's heading**: `|Δθ2| / (v_max (1 + |a| Ω) / L2)`, as
 //!   `|θ̇2| ≤ v_H / L2` with the hitch speed `v_H ≤ v_max (1 + |a| Ω)`.
 //!
+//! Both, and their maximum, run on the lanes of the car's node bound
+//! (`dubins::time_and_gap_bounds_of`: sixteen poses per register with
+//! AVX-512), the trailer's heading gap wrapped by
+//! `math::wrap_angle_lanes`: 10.2 ns per node
+//! on leaves of 48 against 16.5 ns with the heading term one node at a
+//! time (`cargo bench -p l4kde --bench node_bounds`, Zen 5), learned RRT
+//! on `trailer_walls` −4.6 % and −3.1 % wall time (`scripts/ab-wall.sh`,
+//! 40 seeds × 3, both orders, the same trees), AO-RRT −1.0 %.
+//!
 //! It therefore covers the straight-line distance over `v_max` and the
 //! tractor's heading change over `Ω v_max` (terms of the Dubins bound),
 //! and adds what turning costs: a goal behind the tractor, for example, is
@@ -419,19 +428,6 @@ impl Trailer {
         }
     }
 
-    /// The time bound from the tractor's Dubins time `tractor` (before its
-    /// slack) and the trailer's heading change from `a` to `b`.
-    #[inline]
-    fn combine(&self, tractor: f32, a: &[f32; 4], b: &[f32; 4]) -> f32 {
-        let t_trailer = angle_diff(b[3], a[3]).abs() / self.trailer_rate();
-        let t = (tractor * TRACTOR_SLACK).max(t_trailer);
-        if t.is_nan() {
-            0.0
-        } else {
-            t
-        }
-    }
-
     /// `true` when the bodies of `x`, thickened by `r`, are inside the bounds and clear.
     pub fn bodies_free(&self, world: &World<'_>, x: &[f32; 4], r: [f32; 2]) -> bool {
         let [a, b] = self.bodies(x);
@@ -597,7 +593,8 @@ impl System for Trailer {
     ) -> f32 {
         let rho = 1.0 / self.params.turn_rate;
         let l = dubins::length_lower_bound_offset(b[0] - a[0], b[1] - a[1], pa, pb, rho);
-        self.combine(l / self.params.speed_max, a, b)
+        let v = self.params.speed_max;
+        dubins::time_and_gap_lane(l, v, TRACTOR_SLACK, b[3] - a[3], self.trailer_rate())
     }
 
     /// [`super::dubins::length_lower_bounds`]
@@ -612,11 +609,17 @@ impl System for Trailer {
         _limit: f32,
     ) {
         let rho = 1.0 / self.params.turn_rate;
-        dubins::length_lower_bounds_of(from, pf, [to[0], to[1]], pt, rho, out, |x| [x[0], x[1]]);
-        let v = self.params.speed_max;
-        for (o, a) in out.iter_mut().zip(from).take(pf.len()) {
-            *o = self.combine(*o / v, a, to);
-        }
+        dubins::time_and_gap_bounds_of(
+            from,
+            pf,
+            [to[0], to[1]],
+            pt,
+            rho,
+            (self.params.speed_max, TRACTOR_SLACK),
+            (to[3], self.trailer_rate()),
+            out,
+            |x| [x[0], x[1], x[3]],
+        );
     }
 
     /// The car's box bound on the tractor's coordinates and the trailer's
