@@ -807,7 +807,8 @@ pub(crate) fn length_lower_bound_offset(
 /// one pose `to`, into `out[i]`, for `i` below the shortest slice: the
 /// same bits as one call each, four poses per step through [`F32x4`]
 /// (one SSE2 instruction per operation on x86-64), or eight through
-/// `F32x8` on x86-64 CPUs with AVX2 (detected once).
+/// `F32x8` on x86-64 CPUs with AVX2, or sixteen per register, two
+/// registers at once, with AVX-512 (detected once).
 #[inline]
 pub fn length_lower_bounds(
     from: &[[f32; 3]],
@@ -1233,8 +1234,9 @@ fn raise<V: Lanes>(cur: V, l: V, k: f32) -> V {
 /// ([`dubins_words`](super::dubins_words)) of the pose `(xy(from[i]),
 /// heading)` (cosine and sine the first two of `pf[i]`) to `to` (`pt`),
 /// scaled by `scale` (`1/v_max` for a time): the same bits per pose
-/// through eight lanes on x86-64 CPUs with AVX2, four otherwise, or one
-/// pose at a time on targets without SIMD registers. Only the raised
+/// through the lanes of [`run_lanes`] on x86-64 (sixteen per register,
+/// two registers at once, with AVX-512; eight with AVX2; four
+/// otherwise), or one pose at a time on targets without SIMD registers. Only the raised
 /// bounds at most `limit` are needed (the contract of
 /// [`System::refine_time_lower_bounds`]; `+∞`: all of them): one
 /// pose at a time, the words that can only show a bound to exceed `limit`
