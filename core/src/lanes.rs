@@ -298,13 +298,14 @@ impl Packed for F32x4 {
 /// form two independent chains of instructions that an out-of-order core
 /// interleaves. A bound is a long chain of dependent operations (square
 /// roots, divisions, polynomials); one AVX-512 register alone leaves the
-/// core's vector units waiting on its latencies. On the Zen 5 EPYC the
-/// Dubins node bound on `Twice<F32x16>` took 10 ns per pose against 15 ns
-/// on `F32x16`, and the six-word bound 15 ns against 20 ns (leaves of 48
-/// poses, a throwaway timing loop over 196 608 random poses). Four chains
-/// (`Twice<Twice<F32x16>>`) were no faster for the first and slower for
-/// the second (registers spill), and `Twice<F32x8>` for a group of 16
-/// slower than one `F32x16`.
+/// core's vector units waiting on its latencies. On the Zen 5 EPYC
+/// (`cargo bench -p l4kde --bench node_bounds`,
+/// `std-shell/bench/results/node_bounds/zen5.txt`) the car's node bound
+/// takes 9.9–10.3 ns per pose on batches of 32 against 14.0–15.2 on
+/// `F32x16` alone, 10.6–11.0 against 12.6–13.0 on leaves of 48 (a pair
+/// and one register). Four chains (`Twice<Twice<F32x16>>`) were no faster
+/// for that bound and slower for the six-word one (registers spill), and
+/// `Twice<F32x8>` for a group of 16 slower than one `F32x16`.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Twice<V>(V, V);
