@@ -1124,7 +1124,8 @@ fn pose_lanes<
         let n = xs.len().min(ps.len()).min(os.len());
         let (mut dx, mut dy, mut ca, mut sa) =
             (V::array(0.0), V::array(0.0), V::array(1.0), V::array(0.0));
-        let mut cur = V::array(0.0);
+        // The bound to raise (`WORDS`) or the gap angle (`GAP`), per lane.
+        let mut extra = V::array(0.0);
         for k in 0..n {
             let p = xy(&xs[k]);
             dx.as_mut()[k] = to[0] - p[0];
@@ -1132,10 +1133,10 @@ fn pose_lanes<
             ca.as_mut()[k] = ps[k][0];
             sa.as_mut()[k] = ps[k][1];
             if WORDS {
-                cur.as_mut()[k] = os[k];
+                extra.as_mut()[k] = os[k];
             }
             if GAP {
-                cur.as_mut()[k] = to_angle - p[2];
+                extra.as_mut()[k] = to_angle - p[2];
             }
         }
         let (ca, sa) = (V::load(&ca), V::load(&sa));
@@ -1143,11 +1144,11 @@ fn pose_lanes<
             let inv = V::splat(1.0 / rho);
             let (dx, dy) = (V::load(&dx) * inv, V::load(&dy) * inv);
             let l = super::dubins_words::words_lower_bound_lanes(dx, dy, ca, sa, cb, sb);
-            raise(V::load(&cur), l, rho * scale)
+            raise(V::load(&extra), l, rho * scale)
         } else {
             let l = length_lower_bound_lane(V::load(&dx), V::load(&dy), ca, sa, cb, sb, rho);
             if GAP {
-                time_and_gap_lane(l, speed, slack, V::load(&cur), rate)
+                time_and_gap_lane(l, speed, slack, V::load(&extra), rate)
             } else {
                 l
             }
