@@ -230,54 +230,80 @@ fn cell_bounds_near_the_targets_turning_circles_stay_below_every_pose() {
     }
 }
 
+/// Paired cell bounds of `sys` on `rounds` random cell pairs (spans
+/// cycling through `spans`) equal two single calls bit for bit: targets
+/// inside, on the edge of and outside the first cell, every 97th round a
+/// special value in one coordinate.
+fn check_paired_cell_bounds<S: System<State = [f32; N]>, const N: usize>(
+    sys: &S,
+    rng: &mut Rng,
+    spans: &[[f32; N]],
+    rounds: usize,
+) {
+    let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::MAX, f32::INFINITY, f32::NAN];
+    let pi = core::f32::consts::PI;
+    for round in 0..rounds {
+        let spans = &spans[round % spans.len()];
+        let (mut lo0, mut hi0, p0) = box_and_point(rng, spans, sys.angular());
+        let (lo1, hi1, _) = box_and_point(rng, spans, sys.angular());
+        let mut target = match round % 6 {
+            // Inside the first cell, or on its edge (a corner, the heading
+            // at an end of its interval or at −π).
+            0 => p0,
+            1 => {
+                let mut t = lo0;
+                t[1] = hi0[1];
+                t[2] = [lo0[2], hi0[2], -pi][rng.below(3) as usize];
+                t
+            }
+            _ => box_and_point(rng, spans, sys.angular()).2,
+        };
+        if round % 97 == 0 {
+            let v = specials[rng.below(7) as usize];
+            let i = rng.below(N as u32) as usize;
+            match rng.below(3) {
+                0 => lo0[i] = v,
+                1 => hi0[i] = v,
+                _ => target[i] = v,
+            }
+        }
+        let pt = sys.prepare(&target);
+        let pair = sys.time_lower_bound_box_pair_prepared([&lo0, &lo1], [&hi0, &hi1], &target, &pt);
+        let single = [
+            sys.time_lower_bound_box_prepared(&lo0, &hi0, &target, &pt),
+            sys.time_lower_bound_box_prepared(&lo1, &hi1, &target, &pt),
+        ];
+        assert_eq!(
+            pair.map(f32::to_bits),
+            single.map(f32::to_bits),
+            "cells {lo0:?}..{hi0:?} and {lo1:?}..{hi1:?}, target {target:?}"
+        );
+    }
+}
+
 #[test]
 fn paired_cell_bounds_equal_single_ones_bit_for_bit() {
     // Two index cells bounded together (lanes of one register on x86-64)
     // give the bits of two single calls: random cells of every size and
     // heading width, targets inside and outside them, cells that touch
     // the target, headings at ±π, huge and non-finite coordinates, on the
-    // car and the trailer (whose tractor term is the car's).
+    // car and the trailer (whose tractor term is the car's, its trailer
+    // term per cell).
     let mut rng = Rng::seed(41);
-    let specials = [0.0f32, -0.0, 1e-30, 1e30, f32::MAX, f32::INFINITY, f32::NAN];
     let pi = core::f32::consts::PI;
+    let sizes = [0.05f32, 1.0, 4.0, 30.0];
     for &turn_rate in &[0.5f32, 1.38, pi] {
         let car = DubinsCar::new(DubinsParams {
             turn_rate,
             ..DubinsParams::default()
         })
         .unwrap();
-        for round in 0..40_000 {
-            let span = [0.05f32, 1.0, 4.0, 30.0][round % 4];
-            let spans = [span, span, 0.0];
-            let (mut lo0, mut hi0, p0) = box_and_point(&mut rng, &spans, car.angular());
-            let (lo1, hi1, _) = box_and_point(&mut rng, &spans, car.angular());
-            let mut target = match round % 6 {
-                // Inside the first cell, or on its edge.
-                0 => p0,
-                1 => [lo0[0], hi0[1], [lo0[2], hi0[2], -pi][rng.below(3) as usize]],
-                _ => box_and_point(&mut rng, &spans, car.angular()).2,
-            };
-            if round % 97 == 0 {
-                let v = specials[rng.below(7) as usize];
-                match rng.below(3) {
-                    0 => lo0[rng.below(3) as usize] = v,
-                    1 => hi0[rng.below(3) as usize] = v,
-                    _ => target[rng.below(3) as usize] = v,
-                }
-            }
-            let pt = car.prepare(&target);
-            let pair =
-                car.time_lower_bound_box_pair_prepared([&lo0, &lo1], [&hi0, &hi1], &target, &pt);
-            let single = [
-                car.time_lower_bound_box_prepared(&lo0, &hi0, &target, &pt),
-                car.time_lower_bound_box_prepared(&lo1, &hi1, &target, &pt),
-            ];
-            assert_eq!(
-                pair.map(f32::to_bits),
-                single.map(f32::to_bits),
-                "Ω = {turn_rate}: cells {lo0:?}..{hi0:?} and {lo1:?}..{hi1:?}, target {target:?}"
-            );
-        }
+        let spans = sizes.map(|s| [s, s, 0.0]);
+        check_paired_cell_bounds(&car, &mut rng, &spans, 40_000);
+    }
+    for rig in rigs() {
+        let spans = sizes.map(|s| [s, s, 0.0, 0.0]);
+        check_paired_cell_bounds(&rig, &mut rng, &spans, 20_000);
     }
 }
 

@@ -417,10 +417,18 @@ impl Trailer {
             cos_sin_b,
             p.turn_rate,
             p.speed_max,
-        ) * TRACTOR_SLACK;
-        let t_trailer =
-            angle_gap(lo[3], hi[3], b[3]) / self.trailer_rate() * crate::index::BOX_SLACK;
-        let t = tractor.max(t_trailer);
+        );
+        self.box_bound_of_tractor(tractor, lo[3], hi[3], b[3])
+    }
+
+    /// The box bound from the car's box bound `tractor` of the tractor's
+    /// coordinates: that less its slack, or the time the trailer's heading
+    /// needs to reach `b3` from the cell's interval `[lo3, hi3]` (less its
+    /// slack), whichever is larger.
+    #[inline]
+    fn box_bound_of_tractor(&self, tractor: f32, lo3: f32, hi3: f32, b3: f32) -> f32 {
+        let t_trailer = angle_gap(lo3, hi3, b3) / self.trailer_rate() * crate::index::BOX_SLACK;
+        let t = (tractor * TRACTOR_SLACK).max(t_trailer);
         if t.is_nan() {
             0.0
         } else {
@@ -638,6 +646,31 @@ impl System for Trailer {
         pb: &super::Prepared,
     ) -> f32 {
         self.box_bound(lo, hi, b, [pb[0], pb[1]])
+    }
+
+    /// Two cells' tractor terms in the lanes of one register on x86-64
+    /// (`dubins::box_time_lower_bound_pair`, as the car's), then each
+    /// cell's trailer term: the same bits as two calls.
+    #[cfg(target_arch = "x86_64")]
+    fn time_lower_bound_box_pair_prepared(
+        &self,
+        lo: [&[f32; 4]; 2],
+        hi: [&[f32; 4]; 2],
+        b: &[f32; 4],
+        pb: &super::Prepared,
+    ) -> [f32; 2] {
+        let p = &self.params;
+        let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
+        let (lo_t, hi_t) = (lo.map(pose), hi.map(pose));
+        let tractor = dubins::box_time_lower_bound_pair(
+            [&lo_t[0], &lo_t[1]],
+            [&hi_t[0], &hi_t[1]],
+            &pose(b),
+            [pb[0], pb[1]],
+            p.turn_rate,
+            p.speed_max,
+        );
+        [0, 1].map(|k| self.box_bound_of_tractor(tractor[k], lo[k][3], hi[k][3], b[3]))
     }
     /// Distance to the goal disc over `v_max`, or the heading error beyond
     /// the tolerance over `Ω v_max`, whichever is larger (see the module docs).
