@@ -42,7 +42,9 @@ use l4kde_core::nn::{Mlp, WeightsError};
 use l4kde_core::plan::Status;
 use l4kde_core::prelude::*;
 use l4kde_core::select::bound::BoundScorer;
-use l4kde_core::select::indexed::{prepared_bucket, Approximation, DEFAULT_BUCKET};
+use l4kde_core::select::indexed::{
+    prepared_bucket, Approximation, IndexedSelector, LeafDataStorage, DEFAULT_BUCKET,
+};
 use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::shadow::Shadow;
 use l4kde_core::select::TreeOf;
@@ -763,6 +765,34 @@ struct LeafListBuffers {
     ids: Vec<u32>,
 }
 
+/// The storage of a selector's per-slot node data beside its leaf lists
+/// ([`IndexedSelector::keep_leaf_data`]): as many entries as the lists'
+/// slab has ids.
+struct LeafDataBuffers<X> {
+    states: Vec<X>,
+    prepared: Vec<[f32; 4]>,
+    costs: Vec<f32>,
+}
+
+impl<X: l4kde_core::system::Vector> LeafDataBuffers<X> {
+    fn for_lists(lists: &LeafListBuffers) -> Result<Self, RunError> {
+        let n = lists.ids.len();
+        Ok(LeafDataBuffers {
+            states: try_vec(X::ZERO, n, "leaf data states")?,
+            prepared: try_vec([0.0; 4], n, "leaf data prepared quantities")?,
+            costs: try_vec(0.0, n, "leaf data costs")?,
+        })
+    }
+
+    fn storage(&mut self) -> LeafDataStorage<'_, X> {
+        LeafDataStorage {
+            states: &mut self.states,
+            prepared: &mut self.prepared,
+            costs: &mut self.costs,
+        }
+    }
+}
+
 impl LeafListBuffers {
     fn with_bucket<X: l4kde_core::system::Vector>(
         capacity: usize,
@@ -945,7 +975,10 @@ where
     let mut prepared = vec![[0.0; 4]; capacity];
     let mut sel = IndexedSelector::with_prepared(sys, scorer, buffers.storage(), &mut prepared)
         .map_err(index_error)?;
+    let mut leaf_data = LeafDataBuffers::<S::State>::for_lists(&lists)?;
     sel.index_mut().keep_leaf_lists(lists.storage());
+    sel.keep_leaf_data(leaf_data.storage())
+        .map_err(index_error)?;
     sel.approximate(ctx.options.approximation);
     let Some(mode) = ctx.options.shadow else {
         return with_planner(problem, &mut sel, ctx);
@@ -960,7 +993,11 @@ where
         &mut shadow_prepared,
     )
     .map_err(index_error)?;
+    let mut shadow_data = LeafDataBuffers::<S::State>::for_lists(&shadow_lists)?;
     shadow.index_mut().keep_leaf_lists(shadow_lists.storage());
+    shadow
+        .keep_leaf_data(shadow_data.storage())
+        .map_err(index_error)?;
     shadow.approximate(mode);
     let mut shadowed = Shadow::new(sel, shadow, judge);
     let mut outcome = with_planner(problem, &mut shadowed, ctx)?;

@@ -822,7 +822,7 @@ impl<'s, X: Vector> KdIndex<'s, X> {
                     id = l.0;
                 }
                 if let Some(copy) = lists.list(n, node.child, self.links) {
-                    assert_eq!(copy, &chain[..], "leaf {n}");
+                    assert_eq!(copy.ids, &chain[..], "leaf {n}");
                 }
             } else if node.is_inner() {
                 stack.push(node.child as usize);

@@ -9,13 +9,16 @@
 
 use super::kd::Link;
 
-/// A leaf's copy in the slab: where it starts, how many ids, and the
-/// generation it was made in (0: none).
+/// A leaf's copy in the slab: where it starts, how many ids, the
+/// generation it was made in (0: none), and whether a search's visitor
+/// has filled its own per-slot data for it (see
+/// [`Visitor::slab_point_bounds`](super::Visitor::slab_point_bounds)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LeafList {
     start: u32,
     len: u32,
     generation: u32,
+    filled: bool,
 }
 
 impl LeafList {
@@ -24,7 +27,24 @@ impl LeafList {
         start: 0,
         len: 0,
         generation: 0,
+        filled: false,
     };
+}
+
+/// A leaf's copy as a search reads it: its ids, the slab slot of the
+/// first, and whether the visitor's data for these slots was filled since
+/// the copy was made. A visitor may keep, per slab slot, what it reads
+/// for each point (the learned selectors: the node's state, prepared
+/// quantities and cost), written the first time it bounds the copy
+/// ([`Visitor::slab_point_bounds`](super::Visitor::slab_point_bounds));
+/// as a copy is remade whenever its leaf changes, such data stays in
+/// step with the leaf's points as long as the points themselves do not
+/// change while indexed.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct LeafCopy<'a> {
+    pub(super) ids: &'a [u32],
+    pub(super) start: usize,
+    pub(super) filled: bool,
 }
 
 /// The caller's storage for the contiguous copies of an index's leaf
@@ -97,18 +117,31 @@ impl<'s> LeafLists<'s> {
         }
     }
 
-    /// The ids of leaf `n`, whose list starts at `head`: its copy, made now
-    /// from the list (through `links`) if it has none; `None` if the list
-    /// does not fit in the slab (the caller walks it).
+    /// The copy of leaf `n`, whose list starts at `head`: made now from
+    /// the list (through `links`, not filled) if it has none; `None` if the
+    /// list does not fit in the slab (the caller walks it).
     #[inline]
-    pub(super) fn list(&mut self, n: usize, head: u32, links: &[Link]) -> Option<&[u32]> {
+    pub(super) fn list(&mut self, n: usize, head: u32, links: &[Link]) -> Option<LeafCopy<'_>> {
         let e = *self.entries.get(n)?;
         if e.generation != self.generation {
             self.copy(n, head, links)?;
         }
         let e = self.entries.get(n)?;
-        self.ids
-            .get(e.start as usize..e.start as usize + e.len as usize)
+        let start = e.start as usize;
+        Some(LeafCopy {
+            ids: self.ids.get(start..start + e.len as usize)?,
+            start,
+            filled: e.filled,
+        })
+    }
+
+    /// Records that the visitor's data for leaf `n`'s current copy is
+    /// filled (see [`LeafCopy`]).
+    #[inline]
+    pub(super) fn set_filled(&mut self, n: usize) {
+        if let Some(e) = self.entries.get_mut(n) {
+            e.filled = e.generation == self.generation;
+        }
     }
 
     /// Copies leaf `n`'s list into the slab (starting the slab over when
@@ -134,6 +167,7 @@ impl<'s> LeafLists<'s> {
                     start: start as u32,
                     len: (at - start) as u32,
                     generation: self.generation,
+                    filled: false,
                 };
                 return Some(());
             }

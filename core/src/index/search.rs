@@ -82,13 +82,36 @@ pub trait Visitor<X> {
         }
     }
 
+    /// [`Visitor::point_bounds`] of points that sit at slots `slot..` of
+    /// the index's leaf-list copies (see
+    /// [`KdIndex::keep_leaf_lists`](super::KdIndex::keep_leaf_lists)), for
+    /// visitors that keep their own data per slot: `filled` says whether
+    /// the visitor filled these slots since the copy was made (then it
+    /// may read them instead of its points); returns whether it has now
+    /// filled them (the search marks the copy filled when every chunk of
+    /// it is). The default calls [`Visitor::point_bounds`] and fills
+    /// nothing.
+    fn slab_point_bounds(
+        &mut self,
+        ids: &[u32],
+        slot: usize,
+        filled: bool,
+        out: &mut [Option<f32>],
+    ) -> bool {
+        let _ = (slot, filled);
+        self.point_bounds(ids, out);
+        false
+    }
+
     /// A hint that point `id` is about to be bounded: a visitor may start
     /// loading what it will read for it (the search calls it while it
     /// walks a leaf's list, for visitors that
-    /// [batch](Visitor::batches_points) points). The default does nothing.
+    /// [batch](Visitor::batches_points) points); `filled`: the point's
+    /// slot of the leaf's copy is filled (see
+    /// [`Visitor::slab_point_bounds`]). The default does nothing.
     #[inline(always)]
-    fn prefetch(&self, id: u32) {
-        let _ = id;
+    fn prefetch(&self, id: u32, filled: bool) {
+        let _ = (id, filled);
     }
 
     /// Whether the search should hand leaves to [`Visitor::point_bounds`]
@@ -347,18 +370,20 @@ impl<X: Vector> KdIndex<'_, X> {
                     .and_then(|l| l.list(item as usize, node.child, links));
                 let mut id = node.child;
                 let mut at = 0usize;
+                // Whether every chunk of the copy left the visitor's slots filled.
+                let mut filled_all = true;
                 loop {
                     let mut k = 0;
                     if let Some(copy) = copy {
-                        for (slot, &pid) in ids.iter_mut().zip(copy.get(at..).unwrap_or(&[])) {
-                            visitor.prefetch(pid);
+                        let rest = copy.ids.get(at..).unwrap_or(&[]);
+                        for (slot, &pid) in ids.iter_mut().zip(rest) {
+                            visitor.prefetch(pid, copy.filled);
                             *slot = pid;
                             k += 1;
                         }
-                        at += k;
                     } else {
                         while let (Some(&link), true) = (links.get(id as usize), k < LEAF_CHUNK) {
-                            visitor.prefetch(id);
+                            visitor.prefetch(id, false);
                             ids[k] = id;
                             k += 1;
                             id = link.0;
@@ -367,7 +392,17 @@ impl<X: Vector> KdIndex<'_, X> {
                     if k == 0 {
                         break;
                     }
-                    visitor.point_bounds(&ids[..k], &mut bounds[..k]);
+                    if let Some(copy) = copy {
+                        filled_all &= visitor.slab_point_bounds(
+                            &ids[..k],
+                            copy.start + at,
+                            copy.filled,
+                            &mut bounds[..k],
+                        );
+                        at += k;
+                    } else {
+                        visitor.point_bounds(&ids[..k], &mut bounds[..k]);
+                    }
                     let mut kept = [HeapItem::EMPTY; LEAF_CHUNK];
                     let mut m = 0;
                     for (&pid, lb) in ids[..k].iter().zip(&bounds[..k]) {
@@ -396,6 +431,11 @@ impl<X: Vector> KdIndex<'_, X> {
                                 visited += 1;
                             }
                         }
+                    }
+                }
+                if filled_all && copy.is_some_and(|c| !c.filled) {
+                    if let Some(l) = lists.as_mut() {
+                        l.set_filled(item as usize);
                     }
                 }
                 if let Some((offset, key)) = runs.finish(run) {

@@ -88,6 +88,10 @@ use crate::index::{IndexError, IndexStorage, KdIndex, Metric, Visitor};
 use crate::system::{Prepared, PreparedState, System, Vector};
 use crate::tree::NodeId;
 
+mod leaf_data;
+use leaf_data::LeafData;
+pub use leaf_data::LeafDataStorage;
+
 /// Bucket size of the selector's index (measured: see the selection benchmark).
 pub const DEFAULT_BUCKET: usize = 8;
 
@@ -155,6 +159,9 @@ pub struct IndexedSelector<'s, X, Sc> {
     /// then a search prepares the states it bounds as it goes (the same
     /// bits, more work).
     prepared: &'s mut [Prepared],
+    /// The nodes' bound inputs beside the index's leaf-list copies, if
+    /// kept ([`IndexedSelector::keep_leaf_data`]).
+    leaf_data: LeafData<'s, X>,
     /// Working arrays of a query, kept here so that a query does not
     /// initialise them.
     scratch: Scratch<X>,
@@ -219,6 +226,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scorer,
             index: KdIndex::new(storage, Metric::of(system), bucket)?,
             prepared: &mut [],
+            leaf_data: LeafData::none(),
             scratch: Scratch::new(),
             scored: 0,
             queries: 0,
@@ -260,6 +268,26 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             return Err(IndexError::BadStorage);
         }
         self.prepared = prepared;
+        Ok(())
+    }
+
+    /// Keeps the bound inputs of the nodes of the leaves that queries open
+    /// (state, prepared quantities, cost) in `storage`, one entry per slot
+    /// of the index's leaf-list slab, so that later queries read them as
+    /// consecutive memory until a leaf changes (see [`LeafDataStorage`]);
+    /// the same bounds, so the same answers. Useful with
+    /// [`KdIndex::keep_leaf_lists`] and kept prepared quantities
+    /// ([`IndexedSelector::with_prepared`]); refuses a selector that
+    /// already indexes nodes (copies made before would read unfilled
+    /// slots as filled).
+    pub fn keep_leaf_data(&mut self, storage: LeafDataStorage<'s, X>) -> Result<(), IndexError>
+    where
+        X: Copy,
+    {
+        if !self.index.is_empty() {
+            return Err(IndexError::BadStorage);
+        }
+        self.leaf_data = LeafData::new(storage);
         Ok(())
     }
 
@@ -479,6 +507,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scored: 0,
             max_scored,
             stop_factor,
+            leaf_data: self.leaf_data.reborrow(),
             scratch: &mut self.scratch,
         };
         self.index.best_first(&mut v);
@@ -564,6 +593,8 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const L
     max_scored: usize,
     /// [`Approximation::stop_factor`] for the query's rule (1: exact).
     stop_factor: f32,
+    /// The nodes' bound inputs per leaf-list slot (see [`LeafDataStorage`]).
+    leaf_data: LeafData<'a, S::State>,
     scratch: &'a mut Scratch<S::State>,
 }
 
@@ -592,6 +623,148 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         match self.cache.get(id as usize) {
             Some(p) => *p,
             None => self.system.prepare(x),
+        }
+    }
+
+    /// The bounds of one leaf's points `ids` (see [`Visitor::point_bounds`]):
+    /// their states, prepared quantities and costs read from the tree, or
+    /// from the leaf data's slots `slab..` (filled), the active flag from
+    /// the tree only under an active-only filter.
+    fn bound_leaf(&mut self, ids: &[u32], slab: Option<usize>, out: &mut [Option<f32>]) {
+        let refine =
+            COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
+        let limit = if refine { self.bound() } else { f32::INFINITY };
+        // Without cost in the rule a node's key is its bound, and the
+        // search drops the nodes whose key exceeds the current bound
+        // (`bound()`, which never grows within a query): so a bound above
+        // it may be a cheaper, looser one, still above it. With cost the
+        // bounds are exact.
+        let bound_limit = if COST { f32::INFINITY } else { self.bound() };
+        let scratch = &mut *self.scratch;
+        let active_only = self.query.active_only;
+        // Whether the bounds are raised below (then they are gathered).
+        let raise = refine && limit < f32::INFINITY;
+        for (c, (chunk, outs)) in ids
+            .chunks(LEAF_BATCH)
+            .zip(out.chunks_mut(LEAF_BATCH))
+            .enumerate()
+        {
+            let mut k = 0;
+            let slots = slab.and_then(|at| self.leaf_data.slots(at + c * LEAF_BATCH, chunk.len()));
+            // Filled slots that all pass the filters and need no raise are
+            // bounded where they lie.
+            let direct = slots.as_ref().filter(|d| {
+                !active_only && !raise && d.costs.iter().all(|&c| c < self.query.cost_below)
+            });
+            if let Some(d) = direct {
+                let n = d.costs.len();
+                self.scorer.lower_bounds_prepared(
+                    self.system,
+                    d.states,
+                    d.prepared,
+                    &self.target,
+                    &mut scratch.leaf_bounds[..n],
+                    bound_limit,
+                );
+                for ((o, &b), &cost) in outs.iter_mut().zip(&scratch.leaf_bounds[..n]).zip(d.costs)
+                {
+                    *o = Some(if COST {
+                        self.choice.value_bound(b, cost)
+                    } else {
+                        b
+                    });
+                }
+                continue;
+            }
+            let query = self.query;
+            let mut keep = |i: usize, state, prepared, cost, active| {
+                if query.admits(active, cost) {
+                    scratch.leaf_states[k] = state;
+                    scratch.leaf_prepared[k] = prepared;
+                    scratch.leaf_costs[k] = cost;
+                    scratch.leaf_slot[k] = i as u8;
+                    k += 1;
+                }
+            };
+            outs.fill(None);
+            // Two loops, each as tight as it can be.
+            if let Some(d) = &slots {
+                for (i, &id) in chunk.iter().enumerate() {
+                    let active =
+                        !active_only || self.tree.slot(id as usize).is_some_and(|n| n.is_active());
+                    if let (Some(&x), Some(&p), Some(&cost)) =
+                        (d.states.get(i), d.prepared.get(i), d.costs.get(i))
+                    {
+                        keep(i, x, p, cost, active);
+                    }
+                }
+            } else {
+                for (i, &id) in chunk.iter().enumerate() {
+                    let Some(node) = self.tree.slot(id as usize) else {
+                        continue;
+                    };
+                    let prepared = match self.cache.get(id as usize) {
+                        Some(p) => *p,
+                        None => self.system.prepare(&node.state),
+                    };
+                    keep(i, node.state, prepared, node.cost, node.is_active());
+                }
+            }
+            self.scorer.lower_bounds_prepared(
+                self.system,
+                &scratch.leaf_states[..k],
+                &scratch.leaf_prepared[..k],
+                &self.target,
+                &mut scratch.leaf_bounds[..k],
+                bound_limit,
+            );
+            if raise {
+                // The rule weighs cost and something has been scored: the
+                // nodes that the current bound keeps are raised to the
+                // scorer's tighter bound now, the others keep the cheap
+                // one, which already rules them out. Under such rules the
+                // node bounds admit most of an opened leaf, and a bound
+                // raised only at the flush lets the search visit (and the
+                // flush bound again) many nodes that the raised bound
+                // would have kept out; before anything is scored, or
+                // without cost in the rule, raising at the flush is
+                // cheaper (the first-solution searches: 3–6 % more wall
+                // time when raised here).
+                let mut m = 0;
+                for j in 0..k {
+                    let b = scratch.leaf_bounds[j];
+                    let v = self.choice.value_bound(b, scratch.leaf_costs[j]);
+                    if v <= limit || v.is_nan() {
+                        scratch.leaf_states[m] = scratch.leaf_states[j];
+                        scratch.leaf_prepared[m] = scratch.leaf_prepared[j];
+                        scratch.leaf_costs[m] = scratch.leaf_costs[j];
+                        scratch.leaf_slot[m] = scratch.leaf_slot[j];
+                        scratch.leaf_bounds[m] = if b.is_nan() { f32::NEG_INFINITY } else { b };
+                        m += 1;
+                    } else if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
+                        *o = Some(v);
+                    }
+                }
+                k = m;
+                self.scorer.refine_bounds(
+                    self.system,
+                    &scratch.leaf_states[..k],
+                    &scratch.leaf_prepared[..k],
+                    &self.target,
+                    &mut scratch.leaf_bounds[..k],
+                    f32::INFINITY,
+                );
+            }
+            for j in 0..k {
+                if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
+                    let b = scratch.leaf_bounds[j];
+                    *o = Some(if COST {
+                        self.choice.value_bound(b, scratch.leaf_costs[j])
+                    } else {
+                        b
+                    });
+                }
+            }
         }
     }
 }
@@ -655,11 +828,15 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         PREP
     }
 
-    /// Starts loading node `id` and its prepared quantities.
+    /// Starts loading node `id` and its prepared quantities, unless its
+    /// leaf's slots are filled and will be read instead (not under an
+    /// active-only filter: see [`Visitor::slab_point_bounds`]).
     #[inline(always)]
-    fn prefetch(&self, id: u32) {
-        self.tree.prefetch(id as usize);
-        crate::tree::prefetch_slice(self.cache, id as usize);
+    fn prefetch(&self, id: u32, filled: bool) {
+        if !filled || self.query.active_only {
+            self.tree.prefetch(id as usize);
+            crate::tree::prefetch_slice(self.cache, id as usize);
+        }
     }
 
     /// Scorers that prepare states bound a node's two children together
@@ -676,91 +853,41 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
     /// [`TransitionScorer::refine_bounds`] (still lower bounds: the search
     /// stays exact).
     fn point_bounds(&mut self, ids: &[u32], out: &mut [Option<f32>]) {
-        let refine =
-            COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
-        let limit = if refine { self.bound() } else { f32::INFINITY };
-        // Without cost in the rule a node's key is its bound, and the
-        // search drops the nodes whose key exceeds the current bound
-        // (`bound()`, which never grows within a query): so a bound above
-        // it may be a cheaper, looser one, still above it. With cost the
-        // bounds are exact.
-        let bound_limit = if COST { f32::INFINITY } else { self.bound() };
-        let scratch = &mut *self.scratch;
-        for (chunk, outs) in ids.chunks(LEAF_BATCH).zip(out.chunks_mut(LEAF_BATCH)) {
-            let mut k = 0;
-            for (i, (&id, o)) in chunk.iter().zip(outs.iter_mut()).enumerate() {
-                *o = None;
+        self.bound_leaf(ids, None, out);
+    }
+
+    /// [`Visitor::point_bounds`], reading the nodes' bound inputs from
+    /// the selector's leaf data ([`LeafDataStorage`]) at `slot..` when
+    /// kept, after writing them there from the tree unless `filled`.
+    fn slab_point_bounds(
+        &mut self,
+        ids: &[u32],
+        slot: usize,
+        filled: bool,
+        out: &mut [Option<f32>],
+    ) -> bool {
+        // Under an active-only filter (SST) each node's tree slot is read
+        // for its flag anyway, and reading the slots too costs less than
+        // filling them (the forest's learned SST: 1–3 % more wall time
+        // with them).
+        if self.query.active_only || !self.leaf_data.covers(slot, ids.len()) {
+            self.bound_leaf(ids, None, out);
+            return false;
+        }
+        if !filled {
+            for (i, &id) in ids.iter().enumerate() {
                 let Some(node) = self.tree.slot(id as usize) else {
-                    continue;
+                    // Not a node (the index is out of step): not filled.
+                    self.bound_leaf(ids, None, out);
+                    return false;
                 };
-                if !self.query.admits(node.is_active(), node.cost) {
-                    continue;
-                }
-                scratch.leaf_states[k] = node.state;
-                scratch.leaf_prepared[k] = match self.cache.get(id as usize) {
-                    Some(p) => *p,
-                    None => self.system.prepare(&node.state),
-                };
-                scratch.leaf_costs[k] = node.cost;
-                scratch.leaf_slot[k] = i as u8;
-                k += 1;
-            }
-            self.scorer.lower_bounds_prepared(
-                self.system,
-                &scratch.leaf_states[..k],
-                &scratch.leaf_prepared[..k],
-                &self.target,
-                &mut scratch.leaf_bounds[..k],
-                bound_limit,
-            );
-            if refine && limit < f32::INFINITY {
-                // The rule weighs cost and something has been scored: the
-                // nodes that the current bound keeps are raised to the
-                // scorer's tighter bound now, the others keep the cheap
-                // one, which already rules them out. Under such rules the
-                // node bounds admit most of an opened leaf, and a bound
-                // raised only at the flush lets the search visit (and the
-                // flush bound again) many nodes that the raised bound
-                // would have kept out; before anything is scored, or
-                // without cost in the rule, raising at the flush is
-                // cheaper (the first-solution searches: 3–6 % more wall
-                // time when raised here).
-                let mut m = 0;
-                for j in 0..k {
-                    let b = scratch.leaf_bounds[j];
-                    let v = self.choice.value_bound(b, scratch.leaf_costs[j]);
-                    if v <= limit || v.is_nan() {
-                        scratch.leaf_states[m] = scratch.leaf_states[j];
-                        scratch.leaf_prepared[m] = scratch.leaf_prepared[j];
-                        scratch.leaf_costs[m] = scratch.leaf_costs[j];
-                        scratch.leaf_slot[m] = scratch.leaf_slot[j];
-                        scratch.leaf_bounds[m] = if b.is_nan() { f32::NEG_INFINITY } else { b };
-                        m += 1;
-                    } else if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
-                        *o = Some(v);
-                    }
-                }
-                k = m;
-                self.scorer.refine_bounds(
-                    self.system,
-                    &scratch.leaf_states[..k],
-                    &scratch.leaf_prepared[..k],
-                    &self.target,
-                    &mut scratch.leaf_bounds[..k],
-                    f32::INFINITY,
-                );
-            }
-            for j in 0..k {
-                if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
-                    let b = scratch.leaf_bounds[j];
-                    *o = Some(if COST {
-                        self.choice.value_bound(b, scratch.leaf_costs[j])
-                    } else {
-                        b
-                    });
-                }
+                let prepared = self.prepared_of(id, &node.state);
+                self.leaf_data
+                    .write(slot + i, node.state, prepared, node.cost);
             }
         }
+        self.bound_leaf(ids, Some(slot), out);
+        true
     }
 
     /// The rule's value bound at the scorer's bound and the node's cost.
@@ -1032,6 +1159,31 @@ mod tests {
         }
     }
 
+    /// Storage for the selector's node data beside the leaf lists' slab.
+    struct Data {
+        states: Vec<X>,
+        prepared: Vec<Prepared>,
+        costs: Vec<f32>,
+    }
+
+    impl Data {
+        /// Data for a slab of `slots` ids.
+        fn new(slots: usize) -> Self {
+            Data {
+                states: vec![[0.0; 3]; slots],
+                prepared: vec![[0.0; 4]; slots],
+                costs: vec![0.0; slots],
+            }
+        }
+        fn get(&mut self) -> LeafDataStorage<'_, X> {
+            LeafDataStorage {
+                states: &mut self.states,
+                prepared: &mut self.prepared,
+                costs: &mut self.costs,
+            }
+        }
+    }
+
     static OBSTACLES: [Obstacle; 3] = [
         Obstacle::Circle {
             center: [7.0, 7.0],
@@ -1153,6 +1305,7 @@ mod tests {
         let cap = tree.capacity();
         let mut st = Storage::new(cap, DEFAULT_BUCKET);
         let mut lists = Lists::new(cap, DEFAULT_BUCKET, 2 * cap);
+        let mut data = Data::new(2 * cap);
         // Every other check keeps the nodes' prepared quantities beside
         // them; the others prepare as they go. Both must equal the scan.
         let mut prepared = vec![[0.0f32; 4]; cap];
@@ -1163,9 +1316,15 @@ mod tests {
         } else {
             IndexedSelector::new(p.system(), scorer.clone(), st.get()).unwrap()
         };
-        // Half the checks read contiguous copies of the leaf lists.
+        // Half the checks read contiguous copies of the leaf lists, half
+        // of those the nodes' data beside them (filled by the first query
+        // that opens a leaf, read by the later ones, whatever their
+        // filters).
         if rng.chance(0.5) {
             sel.index_mut().keep_leaf_lists(lists.get());
+            if rng.chance(0.5) {
+                sel.keep_leaf_data(data.get()).unwrap();
+            }
         }
         for (id, _) in tree.iter() {
             sel.inserted(p.system(), tree, id).unwrap();
@@ -1255,12 +1414,16 @@ mod tests {
         let mut tree = Tree::new(&mut slots);
         let mut st = Storage::new(900, 4);
         // Contiguous leaf lists in a slab far too short for all of them, so
-        // that it starts over again and again.
+        // that it starts over again and again, with the nodes' data beside
+        // them (a slot filled by one query is read by the next only if its
+        // leaf has not changed: a stale slot would give a wrong answer).
         let mut lists = Lists::new(900, 4, 64);
+        let mut data = Data::new(64);
         let mut sel =
             IndexedSelector::with_bucket(p.system(), ExactDubinsScorer::default(), st.get(), 4)
                 .unwrap();
         sel.index_mut().keep_leaf_lists(lists.get());
+        sel.keep_leaf_data(data.get()).unwrap();
         let mut scorer = ExactDubinsScorer::default();
         let root = tree.add_root(*p.start()).unwrap();
         sel.inserted(p.system(), &tree, root).unwrap();
