@@ -230,11 +230,12 @@ fn cell_bounds_near_the_targets_turning_circles_stay_below_every_pose() {
     }
 }
 
-/// Paired cell bounds of `sys` on `rounds` random cell pairs (spans
-/// cycling through `spans`) equal two single calls bit for bit: targets
-/// inside, on the edge of and outside the first cell, every 97th round a
-/// special value in one coordinate.
-fn check_paired_cell_bounds<S: System<State = [f32; N]>, const N: usize>(
+/// Cell bounds of `sys` two, three and four at a time on `rounds` random
+/// groups of cells (spans cycling through `spans`) equal single calls bit
+/// for bit: targets inside, on the edge of and outside the first cell,
+/// every 97th round a special value in one coordinate of the first cell
+/// or the target.
+fn check_grouped_cell_bounds<S: System<State = [f32; N]>, const N: usize>(
     sys: &S,
     rng: &mut Rng,
     spans: &[[f32; N]],
@@ -245,7 +246,8 @@ fn check_paired_cell_bounds<S: System<State = [f32; N]>, const N: usize>(
     for round in 0..rounds {
         let spans = &spans[round % spans.len()];
         let (mut lo0, mut hi0, p0) = box_and_point(rng, spans, sys.angular());
-        let (lo1, hi1, _) = box_and_point(rng, spans, sys.angular());
+        let others: [([f32; N], [f32; N], [f32; N]); 3] =
+            core::array::from_fn(|_| box_and_point(rng, spans, sys.angular()));
         let mut target = match round % 6 {
             // Inside the first cell, or on its edge (a corner, the heading
             // at an end of its interval or at −π).
@@ -268,23 +270,35 @@ fn check_paired_cell_bounds<S: System<State = [f32; N]>, const N: usize>(
             }
         }
         let pt = sys.prepare(&target);
-        let pair = sys.time_lower_bound_box_pair_prepared([&lo0, &lo1], [&hi0, &hi1], &target, &pt);
-        let single = [
-            sys.time_lower_bound_box_prepared(&lo0, &hi0, &target, &pt),
-            sys.time_lower_bound_box_prepared(&lo1, &hi1, &target, &pt),
-        ];
-        assert_eq!(
-            pair.map(f32::to_bits),
-            single.map(f32::to_bits),
-            "cells {lo0:?}..{hi0:?} and {lo1:?}..{hi1:?}, target {target:?}"
+        let lo = [&lo0, &others[0].0, &others[1].0, &others[2].0];
+        let hi = [&hi0, &others[0].1, &others[1].1, &others[2].1];
+        let single: [u32; 4] = core::array::from_fn(|k| {
+            sys.time_lower_bound_box_prepared(lo[k], hi[k], &target, &pt)
+                .to_bits()
+        });
+        let two = sys.time_lower_bound_boxes_prepared([lo[0], lo[1]], [hi[0], hi[1]], &target, &pt);
+        let three = sys.time_lower_bound_boxes_prepared(
+            [lo[0], lo[1], lo[2]],
+            [hi[0], hi[1], hi[2]],
+            &target,
+            &pt,
         );
+        let four = sys.time_lower_bound_boxes_prepared(lo, hi, &target, &pt);
+        let what = format!("cells {lo:?}..{hi:?}, target {target:?}");
+        assert_eq!(two.map(f32::to_bits), [single[0], single[1]], "two: {what}");
+        assert_eq!(
+            three.map(f32::to_bits),
+            [single[0], single[1], single[2]],
+            "three: {what}"
+        );
+        assert_eq!(four.map(f32::to_bits), single, "four: {what}");
     }
 }
 
 #[test]
-fn paired_cell_bounds_equal_single_ones_bit_for_bit() {
-    // Two index cells bounded together (lanes of one register on x86-64)
-    // give the bits of two single calls: random cells of every size and
+fn grouped_cell_bounds_equal_single_ones_bit_for_bit() {
+    // Two to four index cells bounded together (lanes of one register on
+    // x86-64) give the bits of single calls: random cells of every size and
     // heading width, targets inside and outside them, cells that touch
     // the target, headings at ±π, huge and non-finite coordinates, on the
     // car and the trailer (whose tractor term is the car's, its trailer
@@ -299,11 +313,11 @@ fn paired_cell_bounds_equal_single_ones_bit_for_bit() {
         })
         .unwrap();
         let spans = sizes.map(|s| [s, s, 0.0]);
-        check_paired_cell_bounds(&car, &mut rng, &spans, 40_000);
+        check_grouped_cell_bounds(&car, &mut rng, &spans, 40_000);
     }
     for rig in rigs() {
         let spans = sizes.map(|s| [s, s, 0.0, 0.0]);
-        check_paired_cell_bounds(&rig, &mut rng, &spans, 20_000);
+        check_grouped_cell_bounds(&rig, &mut rng, &spans, 20_000);
     }
 }
 

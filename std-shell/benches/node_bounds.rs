@@ -17,6 +17,13 @@
 //! more than sixteen, with AVX-512; eight with AVX2; four otherwise).
 //! Every width gives the same bits (`wide_narrow_and_scalar_node_bounds_agree_bit_for_bit`),
 //! so only the time differs between machines.
+//!
+//! Then the cell bounds a search evaluates for every index node it
+//! expands: nanoseconds per cell of `System::time_lower_bound_box_prepared`
+//! one cell at a time and of `System::time_lower_bound_boxes_prepared`
+//! two and four at once (a node's children, or its grandchildren; on
+//! x86-64 in the lanes of one register), on random cells of 0.25–2 m with
+//! heading intervals of any width.
 
 use l4kde_core::rng::Rng;
 use l4kde_core::system::dubins::{DubinsCar, DubinsParams};
@@ -70,6 +77,53 @@ fn per_node<S: System>(
     ns / n as f64
 }
 
+/// Nanoseconds per cell of the cell bound, `group` cells per call (1, 2
+/// or 4), on `BATCHES` groups of random cells from `cell` and one target.
+fn per_cell<S: System>(
+    sys: &S,
+    group: usize,
+    state: impl Fn(&mut Rng) -> S::State,
+    cell: impl Fn(&mut Rng) -> (S::State, S::State),
+) -> f64 {
+    let mut rng = Rng::seed(11);
+    let cells: Vec<(S::State, S::State)> = (0..4 * BATCHES).map(|_| cell(&mut rng)).collect();
+    let to = state(&mut rng);
+    let pt = sys.prepare(&to);
+    let mut next = 0usize;
+    let ns = time(|| {
+        let g = &cells[4 * next..4 * next + 4];
+        next = (next + 1) % BATCHES;
+        let out = match group {
+            4 => sys.time_lower_bound_boxes_prepared::<4>(
+                [&g[0].0, &g[1].0, &g[2].0, &g[3].0],
+                [&g[0].1, &g[1].1, &g[2].1, &g[3].1],
+                &to,
+                &pt,
+            ),
+            2 => {
+                let [a, b] = sys.time_lower_bound_boxes_prepared::<2>(
+                    [&g[0].0, &g[1].0],
+                    [&g[0].1, &g[1].1],
+                    &to,
+                    &pt,
+                );
+                let [c, d] = sys.time_lower_bound_boxes_prepared::<2>(
+                    [&g[2].0, &g[3].0],
+                    [&g[2].1, &g[3].1],
+                    &to,
+                    &pt,
+                );
+                [a, b, c, d]
+            }
+            _ => core::array::from_fn(|k| {
+                sys.time_lower_bound_box_prepared(&g[k].0, &g[k].1, &to, &pt)
+            }),
+        };
+        black_box(out);
+    });
+    ns / 4.0
+}
+
 fn main() {
     timing::print_cpu_kernels();
     let car = DubinsCar::new(DubinsParams {
@@ -105,4 +159,36 @@ fn main() {
     row("car, cheap (Ω = 0.5)", &|n| per_node(&car, n, false, pose));
     row("car, cheap + six words", &|n| per_node(&car, n, true, pose));
     row("trailer, cheap", &|n| per_node(&trailer, n, false, rig));
+
+    // Cells: a corner in the scene, sides of 0.25–2 m, a heading interval
+    // of any width within [−π, π] (the trailer's second heading likewise).
+    let heading = |rng: &mut Rng| {
+        let w = rng.range(0.0, 2.0 * PI);
+        let lo = rng.range(-PI, PI - w);
+        (lo, lo + w)
+    };
+    let car_cell = |rng: &mut Rng| {
+        let (x, y) = (rng.range(0.0, 10.0), rng.range(0.0, 10.0));
+        let (h0, h1) = heading(rng);
+        (
+            [x, y, h0],
+            [x + rng.range(0.25, 2.0), y + rng.range(0.25, 2.0), h1],
+        )
+    };
+    let rig_cell = |rng: &mut Rng| {
+        let (x, y) = (rng.range(0.0, 16.0), rng.range(0.0, 16.0));
+        let ((h0, h1), (g0, g1)) = (heading(rng), heading(rng));
+        (
+            [x, y, h0, g0],
+            [x + rng.range(0.25, 2.0), y + rng.range(0.25, 2.0), h1, g1],
+        )
+    };
+    println!("\nns per cell (per-thread CPU time, best of 7)\n");
+    println!("| cell bound | one at a time | two | four |");
+    println!("|---|---:|---:|---:|");
+    let cell_row = |name: &str, f: &dyn Fn(usize) -> f64| {
+        println!("| {name} | {:.2} | {:.2} | {:.2} |", f(1), f(2), f(4));
+    };
+    cell_row("car (Ω = 0.5)", &|g| per_cell(&car, g, pose, car_cell));
+    cell_row("trailer", &|g| per_cell(&trailer, g, rig, rig_cell));
 }

@@ -10,7 +10,7 @@
 //! true value is within the final bound is visited: the search is exact.
 
 use super::heap::{HeapItem, MinHeap};
-use super::kd::KdIndex;
+use super::kd::{KdIndex, KdNode};
 use super::PointSource;
 use crate::system::Vector;
 
@@ -52,20 +52,24 @@ pub trait Visitor<X> {
     /// and whose key ([`super::PointSource::key`]) is at least `key_lo`.
     fn box_bound(&mut self, lo: &X, hi: &X, key_lo: f32) -> f32;
 
-    /// [`Visitor::box_bound`] of two cells (the two children of a node):
-    /// the same values as two calls, which the default makes. The search
-    /// calls it only for visitors that [`pair`](Visitor::pairs_boxes)
-    /// their cells.
-    fn box_bounds(&mut self, lo: [&X; 2], hi: [&X; 2], key_lo: [f32; 2]) -> [f32; 2] {
-        [
-            self.box_bound(lo[0], hi[0], key_lo[0]),
-            self.box_bound(lo[1], hi[1], key_lo[1]),
-        ]
+    /// [`Visitor::box_bound`] of `N` cells (2 to 4: a node's children, or
+    /// some of them replaced by their own children): the same values as
+    /// `N` calls, which the default makes. The search calls it only for
+    /// visitors that [`pair`](Visitor::pairs_boxes) their cells.
+    fn box_bounds<const N: usize>(
+        &mut self,
+        lo: [&X; N],
+        hi: [&X; N],
+        key_lo: [f32; N],
+    ) -> [f32; N] {
+        core::array::from_fn(|k| self.box_bound(lo[k], hi[k], key_lo[k]))
     }
 
-    /// Whether the search should bound a node's two children with one
-    /// [`Visitor::box_bounds`] call (else one [`Visitor::box_bound`] each,
-    /// cheaper for cheap bounds). The default is `false`.
+    /// Whether the search should bound a node's children with one
+    /// [`Visitor::box_bounds`] call, and a child that is itself split
+    /// through its two children in the same call (else one
+    /// [`Visitor::box_bound`] per child, cheaper for cheap bounds). The
+    /// default is `false`.
     fn pairs_boxes(&self) -> bool {
         false
     }
@@ -239,6 +243,22 @@ fn min_last(points: &mut [HeapItem]) -> Option<f32> {
     let last = points.len() - 1;
     points.swap(best, last);
     Some(key)
+}
+
+/// The visitor's bounds of the first `N` of `cells` (index nodes, with
+/// their indices) in one [`Visitor::box_bounds`] call, then `+∞`.
+#[inline(always)]
+fn bounds_of<X: Vector, V: Visitor<X>, const N: usize>(
+    visitor: &mut V,
+    cells: &[(usize, &KdNode<X>); 4],
+) -> [f32; 4] {
+    let node = |i: usize| cells[i.min(3)].1;
+    let b: [f32; N] = visitor.box_bounds(
+        core::array::from_fn(|i| node(i).lo()),
+        core::array::from_fn(|i| node(i).hi()),
+        core::array::from_fn(|i| node(i).key_lo()),
+    );
+    core::array::from_fn(|i| b.get(i).copied().unwrap_or(f32::INFINITY))
 }
 
 impl<X: Vector> KdIndex<'_, X> {
@@ -450,17 +470,38 @@ impl<X: Vector> KdIndex<'_, X> {
                 }
             } else if node.is_inner() {
                 let c = node.child as usize;
-                let mut kids = [None, None];
+                let mut kids = [None; 4];
                 let live = |k: usize| nodes.get(k).filter(|n| n.count() > 0);
                 match (live(c), live(c + 1)) {
-                    // Both children bounded together (the same values).
+                    // Both children bounded together, and a child that is
+                    // split into two live cells replaced by them (its
+                    // grandchildren lie within it, so their bounds stand
+                    // for it, no lower): up to four cells in one call,
+                    // which costs about what two do, and a level of the
+                    // queue skipped.
                     (Some(a), Some(b)) if pairs => {
-                        let lbs = visitor.box_bounds(
-                            [a.lo(), b.lo()],
-                            [a.hi(), b.hi()],
-                            [a.key_lo(), b.key_lo()],
-                        );
-                        for ((slot, k), lb) in kids.iter_mut().zip([c, c + 1]).zip(lbs) {
+                        let mut cells = [(c, a); 4];
+                        let mut m = 0;
+                        for (k, child) in [(c, a), (c + 1, b)] {
+                            let g = child.child as usize;
+                            match (child.is_inner(), live(g), live(g + 1)) {
+                                (true, Some(g0), Some(g1)) => {
+                                    cells[m] = (g, g0);
+                                    cells[m + 1] = (g + 1, g1);
+                                    m += 2;
+                                }
+                                _ => {
+                                    cells[m] = (k, child);
+                                    m += 1;
+                                }
+                            }
+                        }
+                        let lbs = match m {
+                            2 => bounds_of::<X, V, 2>(visitor, &cells),
+                            3 => bounds_of::<X, V, 3>(visitor, &cells),
+                            _ => bounds_of::<X, V, 4>(visitor, &cells),
+                        };
+                        for ((slot, &(k, _)), lb) in kids.iter_mut().zip(&cells[..m]).zip(lbs) {
                             let lb = sane(lb);
                             if lb <= bound {
                                 *slot = Some(HeapItem::new(lb, k as u32));
@@ -469,7 +510,7 @@ impl<X: Vector> KdIndex<'_, X> {
                     }
                     _ => {
                         for (slot, k) in kids.iter_mut().zip([c, c + 1]) {
-                            if let Some(child) = nodes.get(k).filter(|n| n.count() > 0) {
+                            if let Some(child) = live(k) {
                                 let lb =
                                     sane(visitor.box_bound(child.lo(), child.hi(), child.key_lo()));
                                 if lb <= bound {
@@ -479,15 +520,23 @@ impl<X: Vector> KdIndex<'_, X> {
                         }
                     }
                 }
-                let (near, far) = match kids {
-                    [Some(a), Some(b)] if b.key() < a.key() => (Some(b), Some(a)),
-                    [a, b] => (a.or(b), a.and(b)),
-                };
-                // Node pushes cannot fail: the heap is at least as long as the pool.
-                if let Some(f) = far {
-                    let _ = heap.push(f.key(), f.item());
+                // The nearest cell next (the first of equal ones), the
+                // others queued. Node pushes cannot fail: the heap is at
+                // least as long as the pool.
+                let mut near: Option<(usize, HeapItem)> = None;
+                for (i, kid) in kids.iter().enumerate() {
+                    if let Some(k) = kid {
+                        if near.is_none_or(|(_, n)| k.key() < n.key()) {
+                            near = Some((i, *k));
+                        }
+                    }
                 }
-                if let Some(n) = near {
+                for (i, kid) in kids.iter().enumerate() {
+                    if let (Some(k), false) = (kid, near.is_some_and(|(j, _)| j == i)) {
+                        let _ = heap.push(k.key(), k.item());
+                    }
+                }
+                if let Some((_, n)) = near {
                     if heap.peek().is_none_or(|t| n.key() <= t.key()) {
                         next = Some(n);
                     } else {

@@ -193,14 +193,14 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         car.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
     }
 
-    fn lower_bound_box_pair_prepared(
+    fn lower_bound_boxes_prepared<const N: usize>(
         &self,
         car: &DubinsCar,
-        lo: [&[f32; 3]; 2],
-        hi: [&[f32; 3]; 2],
+        lo: [&[f32; 3]; N],
+        hi: [&[f32; 3]; N],
         to: &PreparedState<[f32; 3]>,
-    ) -> [f32; 2] {
-        car.time_lower_bound_box_pair_prepared(lo, hi, &to.state, &to.prepared)
+    ) -> [f32; N] {
+        car.time_lower_bound_boxes_prepared(lo, hi, &to.state, &to.prepared)
     }
 
     fn batch_hint(&self) -> usize {

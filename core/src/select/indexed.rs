@@ -795,31 +795,25 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         }
     }
 
-    /// [`Visitor::box_bound`] of two cells, the scorer's cell bounds of
-    /// both in one call when it prepares states (the same values).
+    /// [`Visitor::box_bound`] of `N` cells, the scorer's cell bounds of
+    /// all in one call when it prepares states (the same values).
     #[inline]
-    fn box_bounds(
+    fn box_bounds<const N: usize>(
         &mut self,
-        lo: [&S::State; 2],
-        hi: [&S::State; 2],
-        cost_lo: [f32; 2],
-    ) -> [f32; 2] {
+        lo: [&S::State; N],
+        hi: [&S::State; N],
+        cost_lo: [f32; N],
+    ) -> [f32; N] {
         if !PREP {
-            return [
-                self.box_bound(lo[0], hi[0], cost_lo[0]),
-                self.box_bound(lo[1], hi[1], cost_lo[1]),
-            ];
+            return core::array::from_fn(|k| self.box_bound(lo[k], hi[k], cost_lo[k]));
         }
         let scores = self
             .scorer
-            .lower_bound_box_pair_prepared(self.system, lo, hi, &self.target);
+            .lower_bound_boxes_prepared(self.system, lo, hi, &self.target);
         if !COST {
             return scores;
         }
-        [
-            self.cell_value(scores[0], cost_lo[0]),
-            self.cell_value(scores[1], cost_lo[1]),
-        ]
+        core::array::from_fn(|k| self.cell_value(scores[k], cost_lo[k]))
     }
 
     /// Scorers that prepare states bound a leaf's nodes together; the
@@ -839,9 +833,10 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         }
     }
 
-    /// Scorers that prepare states bound a node's two children together
-    /// on x86-64, where the car's cell bound runs them in two lanes; on
-    /// other targets a pair would be two calls anyway.
+    /// Scorers that prepare states bound a node's children (or
+    /// grandchildren) together on x86-64, where the car's cell bound runs
+    /// them in the lanes of one register; on other targets they would be
+    /// one call each anyway.
     fn pairs_boxes(&self) -> bool {
         PREP && cfg!(target_arch = "x86_64")
     }

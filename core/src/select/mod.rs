@@ -130,14 +130,14 @@ macro_rules! system_time_bounds {
             system.time_lower_bound_box_prepared(lo, hi, &to.state, &to.prepared)
         }
 
-        fn lower_bound_box_pair_prepared(
+        fn lower_bound_boxes_prepared<const N: usize>(
             &self,
             system: &S,
-            lo: [&S::State; 2],
-            hi: [&S::State; 2],
+            lo: [&S::State; N],
+            hi: [&S::State; N],
             to: &$crate::system::PreparedState<S::State>,
-        ) -> [f32; 2] {
-            system.time_lower_bound_box_pair_prepared(lo, hi, &to.state, &to.prepared)
+        ) -> [f32; N] {
+            system.time_lower_bound_boxes_prepared(lo, hi, &to.state, &to.prepared)
         }
     };
 }
@@ -392,17 +392,17 @@ pub trait TransitionScorer<S: System> {
         self.lower_bound_box(system, lo, hi, &to.state)
     }
 
-    /// [`TransitionScorer::lower_bound_box_prepared`] of two cells at once
-    /// (the two children of an index node): the same bits as two calls,
-    /// which the default makes.
-    fn lower_bound_box_pair_prepared(
+    /// [`TransitionScorer::lower_bound_box_prepared`] of `N` cells at once
+    /// (an index node's children or grandchildren): the same bits as `N`
+    /// calls, which the default makes.
+    fn lower_bound_boxes_prepared<const N: usize>(
         &self,
         system: &S,
-        lo: [&S::State; 2],
-        hi: [&S::State; 2],
+        lo: [&S::State; N],
+        hi: [&S::State; N],
         to: &PreparedState<S::State>,
-    ) -> [f32; 2] {
-        [0, 1].map(|k| self.lower_bound_box_prepared(system, lo[k], hi[k], to))
+    ) -> [f32; N] {
+        core::array::from_fn(|k| self.lower_bound_box_prepared(system, lo[k], hi[k], to))
     }
 
     /// How many candidates the bounded search should collect before calling

@@ -421,18 +421,18 @@ impl System for DubinsCar {
         box_time_lower_bound(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
     }
 
-    /// Two cells in the lanes of one register on x86-64
-    /// (`box_time_lower_bound_pair`), the same bits as two calls.
+    /// `N` cells in the lanes of one register on x86-64
+    /// (`box_time_lower_bounds_lanes`), the same bits as `N` calls.
     #[cfg(target_arch = "x86_64")]
-    fn time_lower_bound_box_pair_prepared(
+    fn time_lower_bound_boxes_prepared<const N: usize>(
         &self,
-        lo: [&[f32; 3]; 2],
-        hi: [&[f32; 3]; 2],
+        lo: [&[f32; 3]; N],
+        hi: [&[f32; 3]; N],
         b: &[f32; 3],
         pb: &Prepared,
-    ) -> [f32; 2] {
+    ) -> [f32; N] {
         let p = &self.params;
-        box_time_lower_bound_pair(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
+        box_time_lower_bounds_lanes(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
     }
 }
 
@@ -486,105 +486,110 @@ pub(crate) fn box_time_lower_bound(
     }
 }
 
-/// [`box_time_lower_bound`] of two cells at once, their arithmetic in two
-/// lanes of one [`F32x4`] (on x86-64, SSE2): the same bits as two calls
-/// (`core/tests/lower_bounds.rs` checks them on random and degenerate
-/// cells), in about the time of one, as most of a cell bound is a chain of
-/// dependent square roots, divisions and polynomials that one cell alone
-/// leaves the vector units idle in. The rectangle's direction arc is
-/// computed per cell as in [`box_time_lower_bound`]; cells or targets with
-/// a non-finite coordinate or a heading outside `[−π, π]` take the
-/// one-cell path.
+/// [`box_time_lower_bound`] of `N` cells at once (2 or 4), their
+/// arithmetic in the lanes of one [`F32x4`] (on x86-64, SSE2): the same
+/// bits as `N` calls (`core/tests/lower_bounds.rs` checks them on random
+/// and degenerate cells). Most of a cell bound is a chain of dependent
+/// square roots, divisions and polynomials that one cell alone leaves the
+/// vector units idle in, so two cells cost about one, and four (a search
+/// bounding a node's grandchildren) little more. Each rectangle's
+/// direction arc is computed per cell as in [`box_time_lower_bound`];
+/// cells or targets with a non-finite coordinate or a heading outside
+/// `[−π, π]` take the one-cell path.
 #[cfg(target_arch = "x86_64")]
-pub(crate) fn box_time_lower_bound_pair(
-    lo: [&[f32; 3]; 2],
-    hi: [&[f32; 3]; 2],
+pub(crate) fn box_time_lower_bounds_lanes<const N: usize>(
+    lo: [&[f32; 3]; N],
+    hi: [&[f32; 3]; N],
     b: &[f32; 3],
     cos_sin_b: [f32; 2],
     turn_rate: f32,
     speed_max: f32,
-) -> [f32; 2] {
+) -> [f32; N] {
     // Finite coordinates and canonical headings (what the index holds):
     // `wrap_lanes` needs the angle differences within (−3π, 3π).
     let usual = |x: &[f32; 3]| x[0].is_finite() && x[1].is_finite() && x[2].abs() <= PI;
-    let all_usual = usual(lo[0]) && usual(lo[1]) && usual(hi[0]) && usual(hi[1]) && usual(b);
-    if !(all_usual && cos_sin_b.iter().all(|v| v.is_finite())) {
-        let one = |k: usize| box_time_lower_bound(lo[k], hi[k], b, cos_sin_b, turn_rate, speed_max);
-        return [one(0), one(1)];
+    let all_usual = lo.iter().chain(&hi).all(|x| usual(x)) && usual(b);
+    if N > 4 || !(all_usual && cos_sin_b.iter().all(|v| v.is_finite())) {
+        return core::array::from_fn(|k| {
+            box_time_lower_bound(lo[k], hi[k], b, cos_sin_b, turn_rate, speed_max)
+        });
     }
     type V = F32x4;
     let c = V::splat;
+    // Lane k holds cell min(k, N − 1): with two cells the last two lanes
+    // repeat the second, and are ignored.
     // Per cell: the gap to the rectangle and, where `b` lies outside it,
     // the arc of directions from it to `b`.
-    let gaps = [
-        rectangle_gap(lo[0], hi[0], b[0], b[1]),
-        rectangle_gap(lo[1], hi[1], b[0], b[1]),
-    ];
-    // Both arcs are computed (an unused one costs nothing but lanes).
-    let both = direction_arcs(lo, hi, b);
-    let arc = |k: usize| {
+    let gaps: [(f32, f32); N] = core::array::from_fn(|k| rectangle_gap(lo[k], hi[k], b[0], b[1]));
+    // Every arc is computed (an unused one costs nothing but lanes).
+    let all = direction_arcs(lo, hi, b);
+    let arcs: [(f32, f32, f32); N] = core::array::from_fn(|k| {
         let (dx, dy) = gaps[k];
         if dx > 0.0 || dy > 0.0 {
-            (both[k].0, both[k].1, 1.0)
+            (all[k].0, all[k].1, 1.0)
         } else {
             (0.0, 0.0, 0.0)
         }
-    };
-    let arcs = [arc(0), arc(1)];
-    let (dx, dy) = (two(gaps[0].0, gaps[1].0), two(gaps[0].1, gaps[1].1));
+    });
+    let (dx, dy) = (spread::<N>(|k| gaps[k].0), spread::<N>(|k| gaps[k].1));
     let d = (dx * dx + dy * dy).sqrt();
     let rho = 1.0 / turn_rate;
-    let (lo2, hi2) = (two(lo[0][2], lo[1][2]), two(hi[0][2], hi[1][2]));
+    let (lo2, hi2) = (spread::<N>(|k| lo[k][2]), spread::<N>(|k| hi[k][2]));
     let (h_mid, h_half) = (c(0.5) * (lo2 + hi2), c(0.5) * (hi2 - lo2));
     let slack = |x: V| (x - c(ANGLE_SLACK)).max(c(0.0));
     let eps2 = c(2.0 * ATAN2_APPROX_ERROR);
     let b2 = c(b[2]);
     let turn = slack(wrap_lanes(b2 - h_mid).abs() - h_half - eps2);
-    let (p_mid, p_half) = (two(arcs[0].0, arcs[1].0), two(arcs[0].1, arcs[1].1));
-    let outside = two(arcs[0].2, arcs[1].2).gt(c(0.0));
+    let (p_mid, p_half) = (spread::<N>(|k| arcs[k].0), spread::<N>(|k| arcs[k].1));
+    let outside = spread::<N>(|k| arcs[k].2).gt(c(0.0));
     let margin = p_half + eps2;
     let gap = |a: V, half: V| slack(wrap_lanes(a - p_mid).abs() - half - margin);
     let alpha = V::select(outside, gap(h_mid, h_half), c(0.0));
     let beta = V::select(outside, gap(b2, c(0.0)), c(0.0));
     let (ga, gb) = (turn_loss(alpha), turn_loss(beta));
-    let tangent = backward_tangent_lanes(lo, hi, b, cos_sin_b, rho);
+    let corner = |k: usize| [lo[k][0], lo[k][1], hi[k][0], hi[k][1]];
+    let rects = [
+        spread::<N>(|k| corner(k)[0]),
+        spread::<N>(|k| corner(k)[1]),
+        spread::<N>(|k| corner(k)[2]),
+        spread::<N>(|k| corner(k)[3]),
+    ];
+    let tangent = backward_tangent_lanes(rects, b, cos_sin_b, rho);
     let length = heading_aware_of(d, turn, alpha, beta, ga, gb, rho)
         .max(bearing_length(alpha, rho))
         .max(bearing_length(beta, rho) + tangent);
     let length = both_turns_lanes(d, ga, gb, rho, length);
     let t = length / c(speed_max) * c(crate::index::BOX_SLACK);
     let t = V::select(t.is_nan(), c(0.0), t).to_array();
-    [t[0], t[1]]
+    core::array::from_fn(|k| t[k])
 }
 
-/// [`direction_arc`] of two rectangles to the same `b`, their three
-/// arctangents (both references in one, each rectangle's corners in one)
-/// side by side: the same bits.
+/// The lanes `[f(0), …, f(N − 1), f(N − 1), …]`: one value per cell, the
+/// last cell's repeated in the lanes beyond `N`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn direction_arcs(lo: [&[f32; 3]; 2], hi: [&[f32; 3]; 2], b: &[f32; 3]) -> [(f32, f32); 2] {
-    let (r0, r1) = (
-        nearest_offset(lo[0], hi[0], b),
-        nearest_offset(lo[1], hi[1], b),
-    );
+fn spread<const N: usize>(f: impl Fn(usize) -> f32) -> F32x4 {
+    F32x4::from_array(core::array::from_fn(|k| f(k.min(N - 1))))
+}
+
+/// [`direction_arc`] of `N ≤ 4` rectangles to the same `b`: their
+/// references' arctangents in one call, each rectangle's corners in one:
+/// the same bits.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn direction_arcs<const N: usize>(
+    lo: [&[f32; 3]; N],
+    hi: [&[f32; 3]; N],
+    b: &[f32; 3],
+) -> [(f32, f32); N] {
+    let r: [(f32, f32); N] = core::array::from_fn(|k| nearest_offset(lo[k], hi[k], b));
+    let at = |k: usize| r[k.min(N - 1)];
     let references = atan2_lanes(
-        F32x4::from_array([r0.1, r1.1, r1.1, r1.1]),
-        F32x4::from_array([r0.0, r1.0, r1.0, r1.0]),
+        F32x4::from_array(core::array::from_fn(|k| at(k).1)),
+        F32x4::from_array(core::array::from_fn(|k| at(k).0)),
     )
     .to_array();
-    let (off0, off1) = (
-        corner_offsets(lo[0], hi[0], b, r0),
-        corner_offsets(lo[1], hi[1], b, r1),
-    );
-    [arc_of(references[0], off0), arc_of(references[1], off1)]
-}
-
-/// The lanes `[a, b, b, b]`: two cells' values for the pair bounds (the
-/// last two lanes repeat the second cell's and are ignored).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn two(a: f32, b: f32) -> F32x4 {
-    F32x4::from_array([a, b, b, b])
+    core::array::from_fn(|k| arc_of(references[k], corner_offsets(lo[k], hi[k], b, r[k])))
 }
 
 /// [`wrap_angle`](crate::math::wrap_angle) on lanes for angles in
@@ -598,21 +603,15 @@ fn wrap_lanes<V: Lanes>(a: V) -> V {
     V::select(a.ge(pi), a - tau, V::select(a.lt(-pi), a + tau, a))
 }
 
-/// [`backward_tangent`] of the two cells of [`box_time_lower_bound_pair`],
-/// in lanes: the same bits.
+/// [`backward_tangent`] of the cells of [`box_time_lower_bounds_lanes`]
+/// in lanes, their rectangles given as the lanes of `lo[0]`, `lo[1]`,
+/// `hi[0]`, `hi[1]`: the same bits.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn backward_tangent_lanes(
-    lo: [&[f32; 3]; 2],
-    hi: [&[f32; 3]; 2],
-    b: &[f32; 3],
-    cos_sin_b: [f32; 2],
-    rho: f32,
-) -> F32x4 {
+fn backward_tangent_lanes(rects: [F32x4; 4], b: &[f32; 3], cos_sin_b: [f32; 2], rho: f32) -> F32x4 {
     type V = F32x4;
     let c = V::splat;
-    let (lo0, lo1) = (two(lo[0][0], lo[1][0]), two(lo[0][1], lo[1][1]));
-    let (hi0, hi1) = (two(hi[0][0], hi[1][0]), two(hi[0][1], hi[1][1]));
+    let [lo0, lo1, hi0, hi1] = rects;
     let [cb, sb] = cos_sin_b;
     let dist = |x: f32, y: f32| {
         let (x, y) = (c(x), c(y));

@@ -265,18 +265,19 @@ pub trait System {
         self.time_lower_bound_box(lo, hi, b)
     }
 
-    /// [`System::time_lower_bound_box_prepared`] of two cells (the two
-    /// children of an index node) at once: the same bits as two calls,
-    /// which the default makes. Systems whose cell bound runs faster on
-    /// two lanes together override it.
-    fn time_lower_bound_box_pair_prepared(
+    /// [`System::time_lower_bound_box_prepared`] of `N` cells at once (a
+    /// search bounds an index node's two children, or up to four of its
+    /// grandchildren, together): the same bits as `N` calls, which the
+    /// default makes. Systems whose cell bound runs faster on several
+    /// lanes together override it.
+    fn time_lower_bound_boxes_prepared<const N: usize>(
         &self,
-        lo: [&Self::State; 2],
-        hi: [&Self::State; 2],
+        lo: [&Self::State; N],
+        hi: [&Self::State; N],
         b: &Self::State,
         pb: &Prepared,
-    ) -> [f32; 2] {
-        [0, 1].map(|k| self.time_lower_bound_box_prepared(lo[k], hi[k], b, pb))
+    ) -> [f32; N] {
+        core::array::from_fn(|k| self.time_lower_bound_box_prepared(lo[k], hi[k], b, pb))
     }
 }
 

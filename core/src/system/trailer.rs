@@ -648,29 +648,29 @@ impl System for Trailer {
         self.box_bound(lo, hi, b, [pb[0], pb[1]])
     }
 
-    /// Two cells' tractor terms in the lanes of one register on x86-64
-    /// (`dubins::box_time_lower_bound_pair`, as the car's), then each
-    /// cell's trailer term: the same bits as two calls.
+    /// `N` cells' tractor terms in the lanes of one register on x86-64
+    /// (`dubins::box_time_lower_bounds_lanes`, as the car's), then each
+    /// cell's trailer term: the same bits as `N` calls.
     #[cfg(target_arch = "x86_64")]
-    fn time_lower_bound_box_pair_prepared(
+    fn time_lower_bound_boxes_prepared<const N: usize>(
         &self,
-        lo: [&[f32; 4]; 2],
-        hi: [&[f32; 4]; 2],
+        lo: [&[f32; 4]; N],
+        hi: [&[f32; 4]; N],
         b: &[f32; 4],
         pb: &super::Prepared,
-    ) -> [f32; 2] {
+    ) -> [f32; N] {
         let p = &self.params;
         let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
         let (lo_t, hi_t) = (lo.map(pose), hi.map(pose));
-        let tractor = dubins::box_time_lower_bound_pair(
-            [&lo_t[0], &lo_t[1]],
-            [&hi_t[0], &hi_t[1]],
+        let tractor = dubins::box_time_lower_bounds_lanes(
+            lo_t.each_ref(),
+            hi_t.each_ref(),
             &pose(b),
             [pb[0], pb[1]],
             p.turn_rate,
             p.speed_max,
         );
-        [0, 1].map(|k| self.box_bound_of_tractor(tractor[k], lo[k][3], hi[k][3], b[3]))
+        core::array::from_fn(|k| self.box_bound_of_tractor(tractor[k], lo[k][3], hi[k][3], b[3]))
     }
     /// Distance to the goal disc over `v_max`, or the heading error beyond
     /// the tolerance over `Ω v_max`, whichever is larger (see the module docs).
