@@ -130,6 +130,8 @@ pub struct Tree<'s, X, U> {
     /// Slots `[0, high)` have been used at least once.
     high: u32,
     live: u32,
+    /// Live nodes marked inactive.
+    inactive: u32,
     free: u32,
 }
 
@@ -143,6 +145,7 @@ impl<'s, X: Vector, U: Vector> Tree<'s, X, U> {
             slots,
             high: 0,
             live: 0,
+            inactive: 0,
             free: NONE,
         }
     }
@@ -151,6 +154,7 @@ impl<'s, X: Vector, U: Vector> Tree<'s, X, U> {
     pub fn clear(&mut self) {
         self.high = 0;
         self.live = 0;
+        self.inactive = 0;
         self.free = NONE;
     }
 
@@ -287,12 +291,25 @@ impl<'s, X: Vector, U: Vector> Tree<'s, X, U> {
     pub fn set_active(&mut self, id: NodeId, active: bool) -> Result<(), TreeError> {
         self.get(id).ok_or(TreeError::NoSuchNode)?;
         let n = &mut self.slots[id.index()];
+        let was = n.flags & ACTIVE != 0;
         if active {
             n.flags |= ACTIVE;
         } else {
             n.flags &= !ACTIVE;
         }
+        match (was, active) {
+            (true, false) => self.inactive = self.inactive.saturating_add(1),
+            (false, true) => self.inactive = self.inactive.saturating_sub(1),
+            _ => {}
+        }
         Ok(())
+    }
+
+    /// Whether every live node is active (then a filter on the active
+    /// flag keeps every node).
+    #[inline]
+    pub fn all_active(&self) -> bool {
+        self.inactive == 0
     }
 
     /// Removes a leaf and returns its slot to the free list; returns the
@@ -305,6 +322,9 @@ impl<'s, X: Vector, U: Vector> Tree<'s, X, U> {
         let parent = n.parent();
         if let Some(p) = parent {
             self.slots[p.index()].children -= 1;
+        }
+        if !n.is_active() {
+            self.inactive = self.inactive.saturating_sub(1);
         }
         let slot = &mut self.slots[id.index()];
         slot.flags = 0;
@@ -404,6 +424,28 @@ mod tests {
         assert_eq!(&path[..2], &[r, c]);
         assert_eq!(t.len(), 3);
         assert_eq!(t.iter().count(), 3);
+    }
+
+    #[test]
+    fn counts_inactive_nodes_through_flags_removals_and_clears() {
+        let mut slots = [N::EMPTY; 4];
+        let mut t = Tree::new(&mut slots);
+        let r = t.add_root([0.0; 3]).unwrap();
+        let a = t.add_child(r, [1.0; 3], [1.0, 0.0], 0.5).unwrap();
+        let b = t.add_child(r, [2.0; 3], [1.0, 0.0], 0.5).unwrap();
+        assert!(t.all_active());
+        t.set_active(a, false).unwrap();
+        t.set_active(a, false).unwrap(); // twice: still one
+        t.set_active(b, false).unwrap();
+        assert!(!t.all_active());
+        t.set_active(b, true).unwrap();
+        t.set_active(b, true).unwrap();
+        assert!(!t.all_active(), "a is still inactive");
+        t.remove_leaf(a).unwrap();
+        assert!(t.all_active(), "the inactive node was removed");
+        t.set_active(b, false).unwrap();
+        t.clear();
+        assert!(t.all_active());
     }
 
     #[test]

@@ -470,7 +470,6 @@ impl<X: Vector> KdIndex<'_, X> {
                 }
             } else if node.is_inner() {
                 let c = node.child as usize;
-                let mut kids = [None; 4];
                 let live = |k: usize| nodes.get(k).filter(|n| n.count() > 0);
                 match (live(c), live(c + 1)) {
                     // Both children bounded together, and a child that is
@@ -501,14 +500,39 @@ impl<X: Vector> KdIndex<'_, X> {
                             3 => bounds_of::<X, V, 3>(visitor, &cells),
                             _ => bounds_of::<X, V, 4>(visitor, &cells),
                         };
+                        let mut kids = [None; 4];
                         for ((slot, &(k, _)), lb) in kids.iter_mut().zip(&cells[..m]).zip(lbs) {
                             let lb = sane(lb);
                             if lb <= bound {
                                 *slot = Some(HeapItem::new(lb, k as u32));
                             }
                         }
+                        // The nearest cell next (the first of equal ones),
+                        // the others queued. Node pushes cannot fail: the
+                        // heap is at least as long as the pool.
+                        let mut near: Option<(usize, HeapItem)> = None;
+                        for (i, kid) in kids.iter().enumerate() {
+                            if let Some(k) = kid {
+                                if near.is_none_or(|(_, n)| k.key() < n.key()) {
+                                    near = Some((i, *k));
+                                }
+                            }
+                        }
+                        for (i, kid) in kids.iter().enumerate() {
+                            if let (Some(k), false) = (kid, near.is_some_and(|(j, _)| j == i)) {
+                                let _ = heap.push(k.key(), k.item());
+                            }
+                        }
+                        if let Some((_, n)) = near {
+                            if heap.peek().is_none_or(|t| n.key() <= t.key()) {
+                                next = Some(n);
+                            } else {
+                                let _ = heap.push(n.key(), n.item());
+                            }
+                        }
                     }
                     _ => {
+                        let mut kids = [None, None];
                         for (slot, k) in kids.iter_mut().zip([c, c + 1]) {
                             if let Some(child) = live(k) {
                                 let lb =
@@ -518,29 +542,22 @@ impl<X: Vector> KdIndex<'_, X> {
                                 }
                             }
                         }
-                    }
-                }
-                // The nearest cell next (the first of equal ones), the
-                // others queued. Node pushes cannot fail: the heap is at
-                // least as long as the pool.
-                let mut near: Option<(usize, HeapItem)> = None;
-                for (i, kid) in kids.iter().enumerate() {
-                    if let Some(k) = kid {
-                        if near.is_none_or(|(_, n)| k.key() < n.key()) {
-                            near = Some((i, *k));
+                        let (near, far) = match kids {
+                            [Some(a), Some(b)] if b.key() < a.key() => (Some(b), Some(a)),
+                            [a, b] => (a.or(b), a.and(b)),
+                        };
+                        // Node pushes cannot fail: the heap is at least as
+                        // long as the pool.
+                        if let Some(f) = far {
+                            let _ = heap.push(f.key(), f.item());
                         }
-                    }
-                }
-                for (i, kid) in kids.iter().enumerate() {
-                    if let (Some(k), false) = (kid, near.is_some_and(|(j, _)| j == i)) {
-                        let _ = heap.push(k.key(), k.item());
-                    }
-                }
-                if let Some((_, n)) = near {
-                    if heap.peek().is_none_or(|t| n.key() <= t.key()) {
-                        next = Some(n);
-                    } else {
-                        let _ = heap.push(n.key(), n.item());
+                        if let Some(n) = near {
+                            if heap.peek().is_none_or(|t| n.key() <= t.key()) {
+                                next = Some(n);
+                            } else {
+                                let _ = heap.push(n.key(), n.item());
+                            }
+                        }
                     }
                 }
             }

@@ -493,7 +493,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
         let limit = self.scorer.batch_hint().clamp(1, BATCH).min(max_scored);
         let grow = limit > 1 && self.scorer.batch_grows();
         let target = query_target(system, query.target, PREP);
-        let mut v = Search::<'_, '_, S, Sc, PREP, COST, LIMIT> {
+        let mut v = Search::<'_, '_, '_, S, Sc, PREP, COST, LIMIT> {
             scorer: &mut self.scorer,
             system,
             tree,
@@ -507,7 +507,8 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scored: 0,
             max_scored,
             stop_factor,
-            leaf_data: self.leaf_data.reborrow(),
+            leaf_data: &mut self.leaf_data,
+            filter_active: PREP && query.active_only && !tree.all_active(),
             scratch: &mut self.scratch,
         };
         self.index.best_first(&mut v);
@@ -574,7 +575,7 @@ impl<X: Vector> Scratch<X> {
 
 /// The best-first visitor of one query (`PREP`, `COST`: see
 /// [`IndexedSelector::search`]).
-struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const LIMIT: bool> {
+struct Search<'a, 't, 'd, S: System, Sc, const PREP: bool, const COST: bool, const LIMIT: bool> {
     scorer: &'a mut Sc,
     system: &'a S,
     tree: &'a TreeOf<'t, S>,
@@ -594,12 +595,15 @@ struct Search<'a, 't, S: System, Sc, const PREP: bool, const COST: bool, const L
     /// [`Approximation::stop_factor`] for the query's rule (1: exact).
     stop_factor: f32,
     /// The nodes' bound inputs per leaf-list slot (see [`LeafDataStorage`]).
-    leaf_data: LeafData<'a, S::State>,
+    leaf_data: &'a mut LeafData<'d, S::State>,
+    /// Whether the query's active-only filter can drop a node (the tree
+    /// has inactive nodes): only then is each node's flag read.
+    filter_active: bool,
     scratch: &'a mut Scratch<S::State>,
 }
 
 impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, const LIMIT: bool>
-    Search<'_, '_, S, Sc, PREP, COST, LIMIT>
+    Search<'_, '_, '_, S, Sc, PREP, COST, LIMIT>
 {
     /// The rule's value bound of a cell at the scorer's cell bound `score`
     /// and the cell's smallest cost-to-come; `+∞` for a cell whose nodes
@@ -641,7 +645,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         // bounds are exact.
         let bound_limit = if COST { f32::INFINITY } else { self.bound() };
         let scratch = &mut *self.scratch;
-        let active_only = self.query.active_only;
+        let active_only = self.filter_active;
         // Whether the bounds are raised below (then they are gathered).
         let raise = refine && limit < f32::INFINITY;
         for (c, (chunk, outs)) in ids
@@ -770,7 +774,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
 }
 
 impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, const LIMIT: bool>
-    Visitor<S::State> for Search<'_, '_, S, Sc, PREP, COST, LIMIT>
+    Visitor<S::State> for Search<'_, '_, '_, S, Sc, PREP, COST, LIMIT>
 {
     /// The rule's value bound ([`Choice::value_bound`]) at the scorer's
     /// cell bound and the cell's smallest cost-to-come; `+∞` for a cell
@@ -824,10 +828,11 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
 
     /// Starts loading node `id` and its prepared quantities, unless its
     /// leaf's slots are filled and will be read instead (not under an
-    /// active-only filter: see [`Visitor::slab_point_bounds`]).
+    /// active-only filter that can drop nodes: see
+    /// [`Visitor::slab_point_bounds`]).
     #[inline(always)]
     fn prefetch(&self, id: u32, filled: bool) {
-        if !filled || self.query.active_only {
+        if !filled || self.filter_active {
             self.tree.prefetch(id as usize);
             crate::tree::prefetch_slice(self.cache, id as usize);
         }
@@ -861,11 +866,11 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         filled: bool,
         out: &mut [Option<f32>],
     ) -> bool {
-        // Under an active-only filter (SST) each node's tree slot is read
-        // for its flag anyway, and reading the slots too costs less than
-        // filling them (the forest's learned SST: 1–3 % more wall time
-        // with them).
-        if self.query.active_only || !self.leaf_data.covers(slot, ids.len()) {
+        // Under an active-only filter that can drop nodes (SST, or
+        // Anytime-RRT after a reset) each node's tree slot is read for its
+        // flag anyway, and reading the slots too costs less than filling
+        // them (the forest's learned SST: 1–3 % more wall time with them).
+        if self.filter_active || !self.leaf_data.covers(slot, ids.len()) {
             self.bound_leaf(ids, None, out);
             return false;
         }

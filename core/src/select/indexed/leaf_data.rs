@@ -17,8 +17,9 @@
 //! A node's state, prepared quantities and cost do not change while it is
 //! indexed (the planners insert a node with them and unlink it before its
 //! slot is reused), so the data of a filled copy are those of its nodes.
-//! The active flag (SST) can change, so queries under an active-only
-//! filter read the tree as without the data.
+//! The active flag (SST, Anytime-RRT's kept path) can change, so queries
+//! under an active-only filter read the tree as without the data while
+//! the tree has inactive nodes ([`Tree::all_active`](crate::tree::Tree::all_active)).
 //!
 //! Measured on a 2-core AMD EPYC Zen 5 against reading the tree (the same
 //! trees, `scripts/ab-wall.sh`, both orders, 40 seeds × 3): learned RRT
@@ -81,16 +82,6 @@ impl<'s, X: Copy> LeafData<'s, X> {
             states: &mut states[..n],
             prepared: &mut prepared[..n],
             costs: &mut costs[..n],
-        }
-    }
-
-    /// The same data, borrowed for one query.
-    #[inline]
-    pub(super) fn reborrow(&mut self) -> LeafData<'_, X> {
-        LeafData {
-            states: &mut *self.states,
-            prepared: &mut *self.prepared,
-            costs: &mut *self.costs,
         }
     }
 
