@@ -508,7 +508,10 @@ pub(crate) fn box_time_lower_bounds_lanes<const N: usize>(
     // Finite coordinates and canonical headings (what the index holds):
     // `wrap_lanes` needs the angle differences within (−3π, 3π).
     let usual = |x: &[f32; 3]| x[0].is_finite() && x[1].is_finite() && x[2].abs() <= PI;
-    let all_usual = lo.iter().chain(&hi).all(|x| usual(x)) && usual(b);
+    let mut all_usual = usual(b);
+    for k in 0..N {
+        all_usual &= usual(lo[k]) & usual(hi[k]);
+    }
     if N > 4 || !(all_usual && cos_sin_b.iter().all(|v| v.is_finite())) {
         return core::array::from_fn(|k| {
             box_time_lower_bound(lo[k], hi[k], b, cos_sin_b, turn_rate, speed_max)
@@ -520,17 +523,20 @@ pub(crate) fn box_time_lower_bounds_lanes<const N: usize>(
     // repeat the second, and are ignored.
     // Per cell: the gap to the rectangle and, where `b` lies outside it,
     // the arc of directions from it to `b`.
-    let gaps: [(f32, f32); N] = core::array::from_fn(|k| rectangle_gap(lo[k], hi[k], b[0], b[1]));
+    // (Plain loops rather than `array::from_fn`, whose closures the
+    // compiler keeps out of line: the cells' chains would not interleave.)
+    let mut gaps = [(0.0f32, 0.0f32); N];
+    for (g, (l, h)) in gaps.iter_mut().zip(lo.iter().zip(&hi)) {
+        *g = rectangle_gap(l, h, b[0], b[1]);
+    }
     // Every arc is computed (an unused one costs nothing but lanes).
     let all = direction_arcs(lo, hi, b);
-    let arcs: [(f32, f32, f32); N] = core::array::from_fn(|k| {
-        let (dx, dy) = gaps[k];
+    let mut arcs = [(0.0f32, 0.0f32, 0.0f32); N];
+    for (a, (&(dx, dy), &(mid, half))) in arcs.iter_mut().zip(gaps.iter().zip(&all)) {
         if dx > 0.0 || dy > 0.0 {
-            (all[k].0, all[k].1, 1.0)
-        } else {
-            (0.0, 0.0, 0.0)
+            *a = (mid, half, 1.0);
         }
-    });
+    }
     let (dx, dy) = (spread::<N>(|k| gaps[k].0), spread::<N>(|k| gaps[k].1));
     let d = (dx * dx + dy * dy).sqrt();
     let rho = 1.0 / turn_rate;
@@ -561,7 +567,11 @@ pub(crate) fn box_time_lower_bounds_lanes<const N: usize>(
     let length = both_turns_lanes(d, ga, gb, rho, length);
     let t = length / c(speed_max) * c(crate::index::BOX_SLACK);
     let t = V::select(t.is_nan(), c(0.0), t).to_array();
-    core::array::from_fn(|k| t[k])
+    let mut out = [0.0f32; N];
+    for (o, v) in out.iter_mut().zip(t) {
+        *o = v;
+    }
+    out
 }
 
 /// The lanes `[f(0), …, f(N − 1), f(N − 1), …]`: one value per cell, the
@@ -569,7 +579,8 @@ pub(crate) fn box_time_lower_bounds_lanes<const N: usize>(
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn spread<const N: usize>(f: impl Fn(usize) -> f32) -> F32x4 {
-    F32x4::from_array(core::array::from_fn(|k| f(k.min(N - 1))))
+    let last = N - 1;
+    F32x4::from_array([f(0), f(last.min(1)), f(last.min(2)), f(last.min(3))])
 }
 
 /// [`direction_arc`] of `N ≤ 4` rectangles to the same `b`: their
@@ -582,14 +593,16 @@ fn direction_arcs<const N: usize>(
     hi: [&[f32; 3]; N],
     b: &[f32; 3],
 ) -> [(f32, f32); N] {
-    let r: [(f32, f32); N] = core::array::from_fn(|k| nearest_offset(lo[k], hi[k], b));
-    let at = |k: usize| r[k.min(N - 1)];
-    let references = atan2_lanes(
-        F32x4::from_array(core::array::from_fn(|k| at(k).1)),
-        F32x4::from_array(core::array::from_fn(|k| at(k).0)),
-    )
-    .to_array();
-    core::array::from_fn(|k| arc_of(references[k], corner_offsets(lo[k], hi[k], b, r[k])))
+    let mut r = [(0.0f32, 0.0f32); N];
+    for (o, (l, h)) in r.iter_mut().zip(lo.iter().zip(&hi)) {
+        *o = nearest_offset(l, h, b);
+    }
+    let references = atan2_lanes(spread::<N>(|k| r[k].1), spread::<N>(|k| r[k].0)).to_array();
+    let mut out = [(0.0f32, 0.0f32); N];
+    for k in 0..N {
+        out[k] = arc_of(references[k], corner_offsets(lo[k], hi[k], b, r[k]));
+    }
+    out
 }
 
 /// [`wrap_angle`](crate::math::wrap_angle) on lanes for angles in
