@@ -632,8 +632,8 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
 
     /// The bounds of one leaf's points `ids` (see [`Visitor::point_bounds`]):
     /// their states, prepared quantities and costs read from the tree, or
-    /// from the leaf data's slots `slab..` (filled), the active flag from
-    /// the tree only under an active-only filter.
+    /// from the leaf data's slots `slab..` (filled), then the active flag
+    /// from the tree only under an active-only filter that can drop nodes.
     fn bound_leaf(&mut self, ids: &[u32], slab: Option<usize>, out: &mut [Option<f32>]) {
         let refine =
             COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
