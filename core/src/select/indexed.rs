@@ -631,10 +631,12 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
     }
 
     /// The bounds of one leaf's points `ids` (see [`Visitor::point_bounds`]):
-    /// their states, prepared quantities and costs read from the tree, or
-    /// from the leaf data's slots `slab..` (filled), then the active flag
-    /// from the tree only under an active-only filter that can drop nodes.
+    /// their states, prepared quantities and costs read from the leaf
+    /// data's slots `slab..` (filled), or from the tree, which alone has
+    /// the active flags: under an active-only filter that can drop nodes
+    /// the tree is read whatever `slab` says.
     fn bound_leaf(&mut self, ids: &[u32], slab: Option<usize>, out: &mut [Option<f32>]) {
+        let slab = slab.filter(|_| !self.filter_active);
         let refine =
             COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
         let limit = if refine { self.bound() } else { f32::INFINITY };
@@ -645,7 +647,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         // bounds are exact.
         let bound_limit = if COST { f32::INFINITY } else { self.bound() };
         let scratch = &mut *self.scratch;
-        let active_only = self.filter_active;
         // Whether the bounds are raised below (then they are gathered).
         let raise = refine && limit < f32::INFINITY;
         for (c, (chunk, outs)) in ids
@@ -657,9 +658,9 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             let slots = slab.and_then(|at| self.leaf_data.slots(at + c * LEAF_BATCH, chunk.len()));
             // Filled slots that all pass the filters and need no raise are
             // bounded where they lie.
-            let direct = slots.as_ref().filter(|d| {
-                !active_only && !raise && d.costs.iter().all(|&c| c < self.query.cost_below)
-            });
+            let direct = slots
+                .as_ref()
+                .filter(|d| !raise && d.costs.iter().all(|&c| c < self.query.cost_below));
             if let Some(d) = direct {
                 let n = d.costs.len();
                 self.scorer.lower_bounds_prepared(
@@ -693,14 +694,11 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             outs.fill(None);
             // Two loops, each as tight as it can be.
             if let Some(d) = &slots {
-                for (i, &id) in chunk.iter().enumerate() {
-                    let active =
-                        !active_only || self.tree.slot(id as usize).is_some_and(|n| n.is_active());
-                    if let (Some(&x), Some(&p), Some(&cost)) =
-                        (d.states.get(i), d.prepared.get(i), d.costs.get(i))
-                    {
-                        keep(i, x, p, cost, active);
-                    }
+                // No filter on the flag here (see above): every node active.
+                for (i, ((&x, &p), &cost)) in
+                    d.states.iter().zip(d.prepared).zip(d.costs).enumerate()
+                {
+                    keep(i, x, p, cost, true);
                 }
             } else {
                 for (i, &id) in chunk.iter().enumerate() {
