@@ -1464,7 +1464,29 @@ const INSIDE_MARGIN: f32 = 1e-3;
 /// angle `δ`, `cos δ = (|q|² + 3ρ²) / (4ρ|q|)`, with `q`. Each of the two
 /// solutions `u` gives the turns `a` (the angle of `(u_y, u_x)`) and `b`
 /// (the counter-clockwise angle from `−u` to `p − c'`), and the length
-/// `ρ(a + b)`; the shorter counts. By Bui et al. (see
+/// `ρ(a + b)`; the shorter counts, and that is always the solution with
+/// `u` clockwise of `q` (so only it is computed).
+///
+/// *Proof* (angles in degrees, `ρ = 1`). `p` inside the left circle puts
+/// `q` inside the circle of radius 1 about `(0, 2)`, so `1 < |q| < 3`, `q`
+/// lies within 30° of `+y` (clockwise angle `θ ∈ (−30, 30)`), and
+/// `cos δ ≥ √3/2` (the AM–GM bound of `(|q|² + 3)/(4|q|)`), `δ ≤ 30`. At
+/// `a = 0` the left circle *is* the car's left turning circle, which holds
+/// `p`, so `|q − 2u| < 1` there: `u = +y` lies within `δ` of `q`,
+/// `|θ| < δ`, and the clockwise solution turns by `a₋ = θ + δ > 0`, the
+/// other by `a₊ = 360 + θ − δ`. Let `ε` be the angle
+/// between `q` and `w = p − c' = q − 2u`, the triangle `(0, 2u, q)`'s
+/// angle at `q`, and `σ = δ + ε`; then `b₋ = σ + 180` and `b₊ = 180 − σ`
+/// for `σ < 180` (`b₋ = σ − 180`, `b₊ = 540 − σ` otherwise). For
+/// `σ ≥ 180`, `a₋ + b₋ = θ + δ + σ − 180 < 900 + θ − δ − σ = a₊ + b₊`
+/// since `δ + σ ≤ 240`. For `σ < 180`, `a₋ + b₋ ≤ a₊ + b₊` comes down to
+/// `2δ + ε ≤ 180`, i.e. the triangle's angle at `2u`, `γ = 180 − δ − ε`,
+/// is at least `δ`: by the law of sines `sin γ = |q| sin δ > sin δ`,
+/// so `γ > δ` if `γ ≤ 90`, and `γ > 90 > δ` otherwise. ∎ (A million
+/// random points inside the circle agree, in `f64`.) Bounding that one
+/// length from below bounds the shortest.
+///
+/// By Bui et al. (see
 /// [`pose_to_point_length`]) the shortest path to a point inside the left
 /// circle is of type CC, and only RL reaches the inside (an L arc runs
 /// along the circle, and the R circle that follows it touches the left
@@ -1479,21 +1501,19 @@ fn inside_left_circle_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
     let cos_d = cos_d.min(c(1.0));
     let sin_d = (c(1.0) - cos_d * cos_d).max(c(0.0)).sqrt();
     let (hx, hy) = (qx / dq, qy / dq);
-    let h = [hx, hy, cos_d, sin_d];
-    let q = [qx, qy];
-    rl_length(c(1.0), h, q, r).min(rl_length(c(-1.0), h, q, r)) * c(1.0 - 1e-6)
+    rl_length([hx, hy, cos_d, sin_d], [qx, qy], r) * c(1.0 - 1e-6)
 }
 
-/// The RL length of [`inside_left_circle_lanes`] for the solution
-/// `s = ±1`: `u = q̂` (`h = [q̂x, q̂y, cos δ, sin δ]`) rotated by `s·δ`.
+/// The RL length of [`inside_left_circle_lanes`] for its solution with
+/// `u = q̂` (`h = [q̂x, q̂y, cos δ, sin δ]`) turned clockwise by `δ`.
 #[cfg_attr(target_arch = "x86_64", inline(always))]
 #[cfg_attr(not(target_arch = "x86_64"), inline)]
-fn rl_length<V: Lanes>(s: V, h: [V; 4], q: [V; 2], r: V) -> V {
+fn rl_length<V: Lanes>(h: [V; 4], q: [V; 2], r: V) -> V {
     let [hx, hy, cos_d, sin_d] = h;
     let [qx, qy] = q;
     let two = V::splat(2.0);
-    let ux = hx * cos_d - s * hy * sin_d;
-    let uy = s * hx * sin_d + hy * cos_d;
+    let ux = hx * cos_d + hy * sin_d;
+    let uy = hy * cos_d - hx * sin_d;
     let a = turn_lower(atan2_lanes(ux, uy));
     let (wx, wy) = (qx - two * r * ux, qy - two * r * uy);
     let b = turn_lower(atan2_lanes(uy * wx - ux * wy, -(ux * wx + uy * wy)));
