@@ -1389,14 +1389,14 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 ///
 /// * if the point lies outside both turning circles (centres `(0, ±ρ)`,
 ///   radius `ρ`), the length of the shorter of the two paths *turn at full
-///   lock, then drive straight* (LS and RS): `ρ·φ + t`, where
-///   `t = √(|p − c|² − ρ²)` is the tangent from the circle's centre `c` and
-///   `φ ∈ [0, 2π)` the turn until the heading points at `p`,
-///   `φ = angle(p − c) + atan(ρ / t)` for LS (mirrored for RS). This *is*
-///   the shortest such path: Bui, Boissonnat, Souères and Laumond
-///   ("Shortest path synthesis for Dubins non-holonomic robot", ICRA 1994)
-///   show that the shortest path to a point with free final heading is of
-///   type CS outside both circles (and CC inside one);
+///   lock, then drive straight* (LS and RS), which for `y ≥ 0` is LS (see
+///   below): `ρ·φ + t`, where `t = √(|p − c|² − ρ²)` is the tangent from
+///   the circle's centre `c` and `φ ∈ [0, 2π)` the turn until the heading
+///   points at `p`, `φ = angle(p − c) + atan(ρ / t)` for LS (mirrored for
+///   RS). This *is* the shortest such path: Bui, Boissonnat, Souères and
+///   Laumond ("Shortest path synthesis for Dubins non-holonomic robot",
+///   ICRA 1994) show that the shortest path to a point with free final
+///   heading is of type CS outside both circles (and CC inside one);
 /// * inside the left circle (`y ≥ 0` puts the point outside the right one)
 ///   the length of the shortest RL path, the optimum there
 ///   (`inside_left_circle_lanes` in the source), more than `πρ`; on a band of relative
@@ -1410,6 +1410,21 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 /// value is at least `−ε` the bound takes `max(raw − ε, 0)` (a true value
 /// just below 0 wraps to almost 2π, which that is below too), elsewhere
 /// `raw − ε + 2π`. The result loses a relative 10⁻⁶ for float rounding.
+///
+/// *LS is the shorter for `y ≥ 0`* (`ρ = 1`). RS is LS to the mirror point
+/// `(x, −y)`; its tangent `t_R = √(x² + (y + 1)² − 1)` is at least LS's
+/// `t_L = √(x² + (y − 1)² − 1)`, and `h(t) = t + atan(1/t)` grows
+/// (`h' = t²/(1 + t²)`). For `x ≥ 0` and `y > 0`: LS's raw angle
+/// `angle(x, y − 1) + atan(1/t_L)` lies in `[0, π]` (for `y < 1` it is
+/// `≥ 0` because `(1 − y)²(x² + (1 − y)² − 1) ≤ x²`), so `φ_L ≤ π`; RS's,
+/// `angle(x, −y − 1) + atan(1/t_R)`, lies in `[−π/2, 0)` (as
+/// `(y + 1)²(x² + (y + 1)² − 1) > x²`), so `φ_R > 3π/2`, and
+/// `LS ≤ π + t_L < 3π/2 + t_R < RS`. For `x < 0` both turns pass π:
+/// `φ_L = π − atan((y − 1)/|x|) + atan(1/t_L)` (with or without a wrap)
+/// and `φ_R = π + atan((y + 1)/|x|) + atan(1/t_R)`, so
+/// `RS − LS = atan((y + 1)/|x|) + atan((y − 1)/|x|) + h(t_R) − h(t_L) ≥ 0`
+/// since `y + 1 ≥ |y − 1|`. On `y = 0` the two are mirror images. ∎ (Two
+/// million random points agree, in `f64`.) So only LS is computed.
 #[inline]
 pub fn pose_to_point_length(x: f32, y: f32, rho: f32) -> f32 {
     pose_to_point_lanes(x, y, rho)
@@ -1420,21 +1435,17 @@ pub fn pose_to_point_length(x: f32, y: f32, rho: f32) -> f32 {
 fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
     let c = V::splat;
     let (r, r2) = (c(rho), c(rho * rho));
-    let (yl, yr) = (y - r, y + r);
+    let yl = y - r;
     let dl2 = x * x + yl * yl;
-    let dr2 = x * x + yr * yr;
-    // Inside the left circle the roots are of negative numbers (NaN); the
+    // Inside the left circle the root is of a negative number (NaN); the
     // result is replaced by 0 below.
     let tl = (dl2 - r2).sqrt();
-    let tr = (dr2 - r2).sqrt();
     // φ = angle(p − c) + atan(ρ/t) is the angle of the product of the
-    // complex numbers (p − c) and (t + iρ): one arctangent.
-    // LS: centre (0, ρ); RS: the mirror image, centre (0, −ρ) seen from the
-    // mirrored point (x, −y). (Plain calls, no closures: the lanes must
-    // inline into a caller compiled for wider registers.)
-    let left = r * tangent_turn(x, yl, tl, r) + tl;
-    let right = r * tangent_turn(x, -yr, tr, r) + tr;
-    let l = left.min(right) * c(1.0 - 1e-6);
+    // complex numbers (p − c) and (t + iρ): one arctangent. LS, centre
+    // (0, ρ), is never longer than RS for y ≥ 0 (see above). (Plain
+    // calls, no closures: the lanes must inline into a caller compiled
+    // for wider registers.)
+    let l = (r * tangent_turn(x, yl, tl, r) + tl) * c(1.0 - 1e-6);
     // Inside the left circle the shortest path is a right turn then a left
     // one (`inside_left_circle_lanes`); on a thin band inside the circle's
     // edge, where float rounding could put a point on the wrong side of
