@@ -1,0 +1,235 @@
+//! How many index leaves an exact bounded search must open that hold no
+//! node it needs: `cargo run --release -p l4kde --example leaf_waste`
+//! (about 2 s).
+//!
+//! A best-first search opens every leaf whose cell bound is below the
+//! query's answer `p*` (the best score), and bounds each of the leaf's
+//! nodes; a node is needed only if its own bound is below `p*`. This
+//! grows RRT trees with the Euclidean selector (seeds 1–3, 3 000
+//! iterations), splits each tree's nodes into leaves of at most `B` nodes
+//! the way the index does (at the median of the widest coordinate,
+//! weighted by the system's metric), asks 100 planner targets per tree,
+//! scores **every** node (so `p*` is the true answer) and prints, as means
+//! over the queries, per scene, scorer and leaf size:
+//!
+//! * `opened`: leaves whose cell bound (the scorer's box bound over the
+//!   leaf's bounding box) is below `p*`, which any exact search opens,
+//!   whatever its order;
+//! * `no node below p*`: those of them in which every node's bound (the
+//!   one the search prunes with, raised by the scorer's refinement: the
+//!   car's six-word bound) is at least `p*`;
+//! * `node bounds`: the nodes of the opened leaves;
+//! * `with 4 heading bins`: the nodes an ideal search would bound if each
+//!   leaf also kept the boxes of four groups of its nodes by heading and
+//!   bounded only the groups whose box bound is below `p*`;
+//! * `needed`: nodes whose bound is below `p*` (scored by any exact search).
+//!
+//! The leaves are this example's own split, not the index's (which splits
+//! as nodes arrive), so the counts show the order of magnitude.
+
+mod common;
+
+use l4kde_core::plan::rrt::Rrt;
+use l4kde_core::plan::{IterationLimit, Planner};
+use l4kde_core::prelude::*;
+use l4kde_core::rng::Rng;
+use l4kde_core::select::euclidean::EuclideanScan;
+use l4kde_core::select::TransitionScorer;
+use l4kde_core::system::{Prepared, PreparedState, Vector};
+use l4kde_core::tree::{Node, Tree};
+
+const SEEDS: u64 = 3;
+const ITERATIONS: u64 = 3_000;
+const QUERIES: usize = 100;
+const LEAF_SIZES: [usize; 4] = [8, 16, 32, 48];
+const BINS: usize = 4;
+/// The heading coordinate of the car's and the trailer's states.
+const HEADING: usize = 2;
+
+/// Splits `ids` into leaves of at most `bucket` nodes at the median of
+/// the widest coordinate, its spread weighted by `weights`.
+fn split<X: Vector>(
+    ids: &mut [usize],
+    states: &[X],
+    weights: &[f32],
+    bucket: usize,
+    out: &mut Vec<Vec<usize>>,
+) {
+    if ids.len() <= bucket {
+        out.push(ids.to_vec());
+        return;
+    }
+    let coord = |i: usize, k: usize| states[i].as_ref()[k];
+    let spread = |k: usize| {
+        let (lo, hi) = ids
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &i| {
+                (lo.min(coord(i, k)), hi.max(coord(i, k)))
+            });
+        (hi - lo) * weights[k]
+    };
+    let k = (0..weights.len())
+        .max_by(|&a, &b| spread(a).total_cmp(&spread(b)))
+        .unwrap_or(0);
+    ids.sort_by(|&a, &b| coord(a, k).total_cmp(&coord(b, k)));
+    let (a, b) = ids.split_at_mut(ids.len() / 2);
+    split(a, states, weights, bucket, out);
+    split(b, states, weights, bucket, out);
+}
+
+/// The bounding box of the states `ids`.
+fn bounding_box<X: Vector>(ids: &[usize], states: &[X]) -> (X, X) {
+    let (mut lo, mut hi) = (states[ids[0]], states[ids[0]]);
+    for &i in ids {
+        for (k, &v) in states[i].as_ref().iter().enumerate() {
+            lo.as_mut()[k] = lo.as_ref()[k].min(v);
+            hi.as_mut()[k] = hi.as_ref()[k].max(v);
+        }
+    }
+    (lo, hi)
+}
+
+/// A leaf: its box, and its nodes in `BINS` groups by heading with their boxes.
+struct Leaf<X> {
+    ids: Vec<usize>,
+    bounds: (X, X),
+    bins: Vec<(Vec<usize>, (X, X))>,
+}
+
+fn leaves_of<X: Vector>(states: &[X], weights: &[f32], bucket: usize) -> Vec<Leaf<X>> {
+    let mut ids: Vec<usize> = (0..states.len()).collect();
+    let mut parts = Vec::new();
+    split(&mut ids, states, weights, bucket, &mut parts);
+    parts
+        .into_iter()
+        .map(|mut ids| {
+            let bounds = bounding_box(&ids, states);
+            ids.sort_by(|&a, &b| {
+                states[a].as_ref()[HEADING].total_cmp(&states[b].as_ref()[HEADING])
+            });
+            let bins = ids
+                .chunks(ids.len().div_ceil(BINS).max(1))
+                .map(|c| (c.to_vec(), bounding_box(c, states)))
+                .collect();
+            Leaf { ids, bounds, bins }
+        })
+        .collect()
+}
+
+/// Sums over a run's queries.
+#[derive(Default)]
+struct Counts {
+    queries: usize,
+    opened: f64,
+    empty: f64,
+    bounded: f64,
+    binned: f64,
+    needed: f64,
+}
+
+/// One row per leaf size for `scorer` on the trees of `p`.
+fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl TransitionScorer<S>) {
+    let sys = p.system();
+    let weights = sys.metric_weights();
+    let mut counts: Vec<Counts> = LEAF_SIZES.iter().map(|_| Counts::default()).collect();
+    for seed in 1..=SEEDS {
+        let mut slots = vec![Node::EMPTY; ITERATIONS as usize + 2];
+        let mut tree = Tree::new(&mut slots);
+        let mut rng = Rng::seed(seed);
+        Rrt::default().solve(
+            p,
+            &mut tree,
+            &mut EuclideanScan::default(),
+            &mut rng,
+            &mut IterationLimit(ITERATIONS),
+        );
+        let states: Vec<S::State> = tree.iter().map(|(_, n)| n.state).collect();
+        let prepared: Vec<Prepared> = states.iter().map(|x| sys.prepare(x)).collect();
+        let leaf_sets: Vec<Vec<Leaf<S::State>>> = LEAF_SIZES
+            .iter()
+            .map(|&b| leaves_of(&states, weights.as_ref(), b))
+            .collect();
+        let mut qrng = Rng::seed(seed ^ 0x5155_4552);
+        let mut scores = vec![0.0f32; states.len()];
+        let mut bounds = vec![0.0f32; states.len()];
+        for _ in 0..QUERIES {
+            let t = p.sample_target(0.0, &mut qrng);
+            let pt = PreparedState::new(sys, &t);
+            for ((xs, ps), os) in states
+                .chunks(16)
+                .zip(prepared.chunks(16))
+                .zip(bounds.chunks_mut(16))
+            {
+                scorer.lower_bounds_prepared(sys, xs, ps, &pt, os, f32::INFINITY);
+                if scorer.refines(sys) {
+                    scorer.refine_bounds(sys, xs, ps, &pt, os, f32::INFINITY);
+                }
+            }
+            scorer.score_batch(sys, &states, &t, &mut scores);
+            let p_star = scores.iter().copied().fold(f32::INFINITY, f32::min);
+            if !p_star.is_finite() {
+                continue;
+            }
+            let needed = bounds.iter().filter(|&&b| b < p_star).count() as f64;
+            let below =
+                |(lo, hi): &(S::State, S::State)| scorer.lower_bound_box(sys, lo, hi, &t) < p_star;
+            for (c, leaves) in counts.iter_mut().zip(&leaf_sets) {
+                c.queries += 1;
+                c.needed += needed;
+                for leaf in leaves.iter().filter(|l| below(&l.bounds)) {
+                    c.opened += 1.0;
+                    c.bounded += leaf.ids.len() as f64;
+                    if leaf.ids.iter().all(|&i| bounds[i] >= p_star) {
+                        c.empty += 1.0;
+                    }
+                    for (ids, b) in &leaf.bins {
+                        if below(b) {
+                            c.binned += ids.len() as f64;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for (c, bucket) in counts.iter().zip(LEAF_SIZES) {
+        let q = c.queries.max(1) as f64;
+        println!(
+            "| {name} | {bucket} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            c.opened / q,
+            c.empty / q,
+            c.bounded / q,
+            c.binned / q,
+            c.needed / q
+        );
+    }
+}
+
+struct Report;
+
+impl common::ScorerVisitor for Report {
+    fn visit<S: System>(
+        &mut self,
+        name: &str,
+        problem: &Problem<'_, S>,
+        scorer: &mut impl TransitionScorer<S>,
+    ) {
+        report(name, problem, scorer);
+    }
+}
+
+fn main() {
+    println!(
+        "| scene, scorer | leaf size | opened | no node below p* | node bounds \
+         | with {BINS} heading bins | needed |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    for (file, turn_rate) in [
+        ("dubins_pocket", Some(0.5)),
+        ("dubins_maze", Some(0.5)),
+        ("dubins_pocket", Some(std::f64::consts::PI)),
+        ("trailer_walls", None),
+    ] {
+        let (name, scene) = common::shipped_scene(file, turn_rate);
+        common::with_scorers(&name, &scene, &mut Report);
+    }
+}
