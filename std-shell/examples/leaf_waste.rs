@@ -27,16 +27,13 @@
 //! The leaves are this example's own split, not the index's (which splits
 //! as nodes arrive), so the counts show the order of magnitude.
 
+#[macro_use]
 mod common;
 
-use l4kde_core::plan::rrt::Rrt;
-use l4kde_core::plan::{IterationLimit, Planner};
 use l4kde_core::prelude::*;
 use l4kde_core::rng::Rng;
-use l4kde_core::select::euclidean::EuclideanScan;
 use l4kde_core::select::TransitionScorer;
-use l4kde_core::system::{Prepared, PreparedState, Vector};
-use l4kde_core::tree::{Node, Tree};
+use l4kde_core::system::Vector;
 
 const SEEDS: u64 = 3;
 const ITERATIONS: u64 = 3_000;
@@ -133,18 +130,7 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
     let weights = sys.metric_weights();
     let mut counts: Vec<Counts> = LEAF_SIZES.iter().map(|_| Counts::default()).collect();
     for seed in 1..=SEEDS {
-        let mut slots = vec![Node::EMPTY; ITERATIONS as usize + 2];
-        let mut tree = Tree::new(&mut slots);
-        let mut rng = Rng::seed(seed);
-        Rrt::default().solve(
-            p,
-            &mut tree,
-            &mut EuclideanScan::default(),
-            &mut rng,
-            &mut IterationLimit(ITERATIONS),
-        );
-        let states: Vec<S::State> = tree.iter().map(|(_, n)| n.state).collect();
-        let prepared: Vec<Prepared> = states.iter().map(|x| sys.prepare(x)).collect();
+        let (states, prepared) = common::euclidean_rrt_states(p, seed, ITERATIONS);
         let leaf_sets: Vec<Vec<Leaf<S::State>>> = LEAF_SIZES
             .iter()
             .map(|&b| leaves_of(&states, weights.as_ref(), b))
@@ -154,17 +140,7 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
         let mut bounds = vec![0.0f32; states.len()];
         for _ in 0..QUERIES {
             let t = p.sample_target(0.0, &mut qrng);
-            let pt = PreparedState::new(sys, &t);
-            for ((xs, ps), os) in states
-                .chunks(16)
-                .zip(prepared.chunks(16))
-                .zip(bounds.chunks_mut(16))
-            {
-                scorer.lower_bounds_prepared(sys, xs, ps, &pt, os, f32::INFINITY);
-                if scorer.refines(sys) {
-                    scorer.refine_bounds(sys, xs, ps, &pt, os, f32::INFINITY);
-                }
-            }
+            common::pruning_bounds(sys, scorer, &states, &prepared, &t, &mut bounds);
             scorer.score_batch(sys, &states, &t, &mut scores);
             let p_star = scores.iter().copied().fold(f32::INFINITY, f32::min);
             if !p_star.is_finite() {
@@ -204,18 +180,7 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
     }
 }
 
-struct Report;
-
-impl common::ScorerVisitor for Report {
-    fn visit<S: System>(
-        &mut self,
-        name: &str,
-        problem: &Problem<'_, S>,
-        scorer: &mut impl TransitionScorer<S>,
-    ) {
-        report(name, problem, scorer);
-    }
-}
+report_visitor!(Report, report);
 
 fn main() {
     println!(

@@ -30,14 +30,9 @@
 
 mod common;
 
-use l4kde_core::plan::rrt::Rrt;
-use l4kde_core::plan::{IterationLimit, Planner};
 use l4kde_core::prelude::*;
 use l4kde_core::rng::Rng;
-use l4kde_core::select::euclidean::EuclideanScan;
 use l4kde_core::select::TransitionScorer;
-use l4kde_core::system::{Prepared, PreparedState};
-use l4kde_core::tree::{Node, Tree};
 
 const SEEDS: u64 = 5;
 const ITERATIONS: u64 = 1_500;
@@ -45,30 +40,6 @@ const QUERIES: usize = 100;
 const WIDTHS: [f32; 3] = [1.05, 1.2, 1.5];
 /// Queries of seed 1 printed pair by pair with `-- --pairs`.
 const PAIRS: usize = 12;
-
-/// The bound the search prunes with: the scorer's node bound, raised by
-/// its refinement where it has one (the car's six-word bound).
-fn bounds_of<S: System>(
-    sys: &S,
-    scorer: &mut impl TransitionScorer<S>,
-    states: &[S::State],
-    prepared: &[Prepared],
-    target: &S::State,
-) -> Vec<f32> {
-    let t = PreparedState::new(sys, target);
-    let mut out = vec![0.0f32; states.len()];
-    for ((xs, ps), os) in states
-        .chunks(16)
-        .zip(prepared.chunks(16))
-        .zip(out.chunks_mut(16))
-    {
-        scorer.lower_bounds_prepared(sys, xs, ps, &t, os, f32::INFINITY);
-        if scorer.refines(sys) {
-            scorer.refine_bounds(sys, xs, ps, &t, os, f32::INFINITY);
-        }
-    }
-    out
-}
 
 /// One row of the table for `scorer` on the trees of `p`.
 fn report<S: System>(
@@ -82,24 +53,14 @@ fn report<S: System>(
     let mut within = [0.0f64; WIDTHS.len()];
     let mut own = Vec::new();
     for seed in 1..=SEEDS {
-        let mut slots = vec![Node::EMPTY; ITERATIONS as usize + 2];
-        let mut tree = Tree::new(&mut slots);
-        let mut rng = Rng::seed(seed);
-        Rrt::default().solve(
-            p,
-            &mut tree,
-            &mut EuclideanScan::default(),
-            &mut rng,
-            &mut IterationLimit(ITERATIONS),
-        );
-        let states: Vec<S::State> = tree.iter().map(|(_, n)| n.state).collect();
-        let prepared: Vec<Prepared> = states.iter().map(|x| sys.prepare(x)).collect();
+        let (states, prepared) = common::euclidean_rrt_states(p, seed, ITERATIONS);
         nodes += states.len();
         let mut qrng = Rng::seed(seed ^ 0x5155_4552);
         let mut scores = vec![0.0f32; states.len()];
         for _ in 0..QUERIES {
             let t = p.sample_target(0.0, &mut qrng);
-            let bounds = bounds_of(sys, scorer, &states, &prepared, &t);
+            let mut bounds = vec![0.0f32; states.len()];
+            common::pruning_bounds(sys, scorer, &states, &prepared, &t, &mut bounds);
             scorer.score_batch(sys, &states, &t, &mut scores);
             let Some((best, p_star)) = scores
                 .iter()

@@ -13,6 +13,7 @@
 //! [`SstParams::for_time_scores`](l4kde_core::plan::sst::SstParams::for_time_scores)
 //! uses), for the shipped scenes and networks.
 
+#[macro_use]
 mod common;
 
 use l4kde_core::plan::common::{
@@ -43,19 +44,7 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
     );
 }
 
-/// [`report`] for every scorer.
-struct Report;
-
-impl common::ScorerVisitor for Report {
-    fn visit<S: System>(
-        &mut self,
-        name: &str,
-        problem: &Problem<'_, S>,
-        scorer: &mut impl TransitionScorer<S>,
-    ) {
-        report(name, problem, scorer);
-    }
-}
+report_visitor!(Report, report);
 
 fn main() {
     println!(

@@ -3,13 +3,19 @@
 
 use l4kde::scene::{Scene, SceneProblem};
 use l4kde_core::nn::embedded;
+use l4kde_core::plan::rrt::Rrt;
+use l4kde_core::plan::{IterationLimit, Planner};
 use l4kde_core::prelude::*;
+use l4kde_core::rng::Rng;
+use l4kde_core::select::euclidean::EuclideanScan;
 use l4kde_core::select::exact::ExactDubinsScorer;
 use l4kde_core::select::learned::LearnedScorer;
 use l4kde_core::select::TransitionScorer;
 use l4kde_core::system::dubins::DubinsCar;
 use l4kde_core::system::pendulum::DoublePendulum;
 use l4kde_core::system::trailer::Trailer;
+use l4kde_core::system::{Prepared, PreparedState};
+use l4kde_core::tree::{Node, Tree};
 
 /// The shipped scene `std-shell/scenes/{file}.toml`, with its turn rate
 /// set to `turn_rate` if given, and a name for tables
@@ -69,4 +75,73 @@ pub fn with_scorers(name: &str, scene: &Scene, v: &mut impl ScorerVisitor) {
         }
         _ => {}
     }
+}
+
+/// The states of the RRT tree that the Euclidean selector grows on `p`
+/// (seed `seed`, `iterations` iterations), with their prepared quantities.
+#[allow(dead_code)] // not every example grows trees
+pub fn euclidean_rrt_states<S: System>(
+    p: &Problem<'_, S>,
+    seed: u64,
+    iterations: u64,
+) -> (Vec<S::State>, Vec<Prepared>) {
+    let mut slots = vec![Node::EMPTY; iterations as usize + 2];
+    let mut tree = Tree::new(&mut slots);
+    let mut rng = Rng::seed(seed);
+    Rrt::default().solve(
+        p,
+        &mut tree,
+        &mut EuclideanScan::default(),
+        &mut rng,
+        &mut IterationLimit(iterations),
+    );
+    let states: Vec<S::State> = tree.iter().map(|(_, n)| n.state).collect();
+    let prepared = states.iter().map(|x| p.system().prepare(x)).collect();
+    (states, prepared)
+}
+
+/// `out[i]` ← the bound a bounded search prunes `states[i]` with for
+/// `target`: the scorer's node bound, raised by its refinement where it
+/// has one (the car's six-word bound).
+#[allow(dead_code)] // not every example bounds nodes
+pub fn pruning_bounds<S: System>(
+    sys: &S,
+    scorer: &mut impl TransitionScorer<S>,
+    states: &[S::State],
+    prepared: &[Prepared],
+    target: &S::State,
+    out: &mut [f32],
+) {
+    let t = PreparedState::new(sys, target);
+    for ((xs, ps), os) in states
+        .chunks(16)
+        .zip(prepared.chunks(16))
+        .zip(out.chunks_mut(16))
+    {
+        scorer.lower_bounds_prepared(sys, xs, ps, &t, os, f32::INFINITY);
+        if scorer.refines(sys) {
+            scorer.refine_bounds(sys, xs, ps, &t, os, f32::INFINITY);
+        }
+    }
+}
+
+/// A [`ScorerVisitor`] named `$visitor` whose `visit` is
+/// `$report(name, problem, scorer)`.
+#[allow(unused_macros)] // not every example reports this way
+macro_rules! report_visitor {
+    ($visitor:ident, $report:ident) => {
+        /// Calls the example's report for every scorer.
+        struct $visitor;
+
+        impl common::ScorerVisitor for $visitor {
+            fn visit<S: System>(
+                &mut self,
+                name: &str,
+                problem: &Problem<'_, S>,
+                scorer: &mut impl TransitionScorer<S>,
+            ) {
+                $report(name, problem, scorer);
+            }
+        }
+    };
 }
