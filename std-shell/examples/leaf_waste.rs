@@ -1,6 +1,6 @@
 //! How many index leaves an exact bounded search must open that hold no
 //! node it needs: `cargo run --release -p l4kde --example leaf_waste`
-//! (about 5 s).
+//! (about 10 s).
 //!
 //! A best-first search opens every leaf whose cell bound is below the
 //! query's answer `p*` (the best score), and bounds each of the leaf's
@@ -24,7 +24,7 @@
 //!   bounded only the groups whose box bound is below `p*`;
 //! * `needed`: nodes whose bound is below `p*` (scored by any exact search);
 //! * for the leaves opened in vain (on every fourth query), medians of
-//!   their cell bound and of the smallest bound of 500 poses drawn
+//!   their cell bound and of the smallest bound of 3 000 poses drawn
 //!   uniformly in their box, each over the smallest bound of their nodes,
 //!   and the share of them whose box holds a drawn pose below `p*`: how
 //!   much a cell bound as tight as the box allows would spare; and the
@@ -51,49 +51,6 @@ const BINS: usize = 4;
 /// The heading coordinate of the car's and the trailer's states.
 const HEADING: usize = 2;
 
-/// Splits `ids` into leaves of at most `bucket` nodes at the median of
-/// the widest coordinate, its spread weighted by `weights`.
-fn split<X: Vector>(
-    ids: &mut [usize],
-    states: &[X],
-    weights: &[f32],
-    bucket: usize,
-    out: &mut Vec<Vec<usize>>,
-) {
-    if ids.len() <= bucket {
-        out.push(ids.to_vec());
-        return;
-    }
-    let coord = |i: usize, k: usize| states[i].as_ref()[k];
-    let spread = |k: usize| {
-        let (lo, hi) = ids
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &i| {
-                (lo.min(coord(i, k)), hi.max(coord(i, k)))
-            });
-        (hi - lo) * weights[k]
-    };
-    let k = (0..weights.len())
-        .max_by(|&a, &b| spread(a).total_cmp(&spread(b)))
-        .unwrap_or(0);
-    ids.sort_by(|&a, &b| coord(a, k).total_cmp(&coord(b, k)));
-    let (a, b) = ids.split_at_mut(ids.len() / 2);
-    split(a, states, weights, bucket, out);
-    split(b, states, weights, bucket, out);
-}
-
-/// The bounding box of the states `ids`.
-fn bounding_box<X: Vector>(ids: &[usize], states: &[X]) -> (X, X) {
-    let (mut lo, mut hi) = (states[ids[0]], states[ids[0]]);
-    for &i in ids {
-        for (k, &v) in states[i].as_ref().iter().enumerate() {
-            lo.as_mut()[k] = lo.as_ref()[k].min(v);
-            hi.as_mut()[k] = hi.as_ref()[k].max(v);
-        }
-    }
-    (lo, hi)
-}
-
 /// A leaf: its box, and its nodes in `BINS` groups by heading with their boxes.
 struct Leaf<X> {
     ids: Vec<usize>,
@@ -102,19 +59,16 @@ struct Leaf<X> {
 }
 
 fn leaves_of<X: Vector>(states: &[X], weights: &[f32], bucket: usize) -> Vec<Leaf<X>> {
-    let mut ids: Vec<usize> = (0..states.len()).collect();
-    let mut parts = Vec::new();
-    split(&mut ids, states, weights, bucket, &mut parts);
-    parts
+    common::kd_leaves(states, weights, bucket)
         .into_iter()
         .map(|mut ids| {
-            let bounds = bounding_box(&ids, states);
+            let bounds = common::bounding_box(&ids, states);
             ids.sort_by(|&a, &b| {
                 states[a].as_ref()[HEADING].total_cmp(&states[b].as_ref()[HEADING])
             });
             let bins = ids
                 .chunks(ids.len().div_ceil(BINS).max(1))
-                .map(|c| (c.to_vec(), bounding_box(c, states)))
+                .map(|c| (c.to_vec(), common::bounding_box(c, states)))
                 .collect();
             Leaf { ids, bounds, bins }
         })
@@ -138,7 +92,7 @@ struct Counts {
 }
 
 /// Poses drawn uniformly in the box of a leaf opened in vain.
-const SAMPLES: usize = 500;
+const SAMPLES: usize = 3000;
 /// Every how many queries the leaves opened in vain are sampled.
 const SAMPLE_EVERY: usize = 4;
 

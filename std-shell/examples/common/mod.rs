@@ -14,7 +14,7 @@ use l4kde_core::select::TransitionScorer;
 use l4kde_core::system::dubins::DubinsCar;
 use l4kde_core::system::pendulum::DoublePendulum;
 use l4kde_core::system::trailer::Trailer;
-use l4kde_core::system::{Prepared, PreparedState};
+use l4kde_core::system::{Prepared, PreparedState, Vector};
 use l4kde_core::tree::{Node, Tree};
 
 /// The shipped scene `std-shell/scenes/{file}.toml`, with its turn rate
@@ -144,4 +144,58 @@ macro_rules! report_visitor {
             }
         }
     };
+}
+
+/// The nodes `0..states.len()` split into leaves of at most `bucket`
+/// nodes the way the index splits (at the median of the widest
+/// coordinate, its spread weighted by `weights`), as lists of indices.
+#[allow(dead_code)] // not every example splits trees
+pub fn kd_leaves<X: Vector>(states: &[X], weights: &[f32], bucket: usize) -> Vec<Vec<usize>> {
+    fn split<X: Vector>(
+        ids: &mut [usize],
+        states: &[X],
+        weights: &[f32],
+        bucket: usize,
+        out: &mut Vec<Vec<usize>>,
+    ) {
+        if ids.len() <= bucket.max(1) {
+            out.push(ids.to_vec());
+            return;
+        }
+        let coord = |i: usize, k: usize| states[i].as_ref()[k];
+        let spread = |k: usize| {
+            let (lo, hi) = ids
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &i| {
+                    (lo.min(coord(i, k)), hi.max(coord(i, k)))
+                });
+            (hi - lo) * weights[k]
+        };
+        let k = (0..weights.len())
+            .max_by(|&a, &b| spread(a).total_cmp(&spread(b)))
+            .unwrap_or(0);
+        ids.sort_by(|&a, &b| coord(a, k).total_cmp(&coord(b, k)));
+        let (a, b) = ids.split_at_mut(ids.len() / 2);
+        split(a, states, weights, bucket, out);
+        split(b, states, weights, bucket, out);
+    }
+    let mut ids: Vec<usize> = (0..states.len()).collect();
+    let mut out = Vec::new();
+    if !ids.is_empty() {
+        split(&mut ids, states, weights, bucket, &mut out);
+    }
+    out
+}
+
+/// The bounding box `(lo, hi)` of the states `ids` (not empty).
+#[allow(dead_code)] // not every example splits trees
+pub fn bounding_box<X: Vector>(ids: &[usize], states: &[X]) -> (X, X) {
+    let (mut lo, mut hi) = (states[ids[0]], states[ids[0]]);
+    for &i in ids {
+        for (k, &v) in states[i].as_ref().iter().enumerate() {
+            lo.as_mut()[k] = lo.as_ref()[k].min(v);
+            hi.as_mut()[k] = hi.as_ref()[k].max(v);
+        }
+    }
+    (lo, hi)
 }
