@@ -120,12 +120,6 @@ fn box_minimum<S: System>(
     b.into_iter().fold(f32::INFINITY, f32::min)
 }
 
-/// The median of `v` (NaN for none).
-fn median(mut v: Vec<f32>) -> f32 {
-    v.sort_by(f32::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f32::NAN)
-}
-
 /// One row per leaf size for `scorer` on the trees of `p`.
 fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl TransitionScorer<S>) {
     let sys = p.system();
@@ -211,10 +205,10 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
             c.bounded / q,
             c.binned / q,
             c.needed / q,
-            median(c.vain.iter().map(|v| v.0).collect()),
-            median(c.vain.iter().map(|v| v.1).collect()),
+            common::median(c.vain.iter().map(|v| v.0).collect()),
+            common::median(c.vain.iter().map(|v| v.1).collect()),
             with_pose,
-            median(c.vain.iter().map(|v| v.3).collect()),
+            common::median(c.vain.iter().map(|v| v.3).collect()),
         );
     }
 }

@@ -23,8 +23,8 @@
 //!   the forward and backward relaxations, with 3 000 0.57 and 0.78);
 //! * the median of the cell bound the search uses, over the same.
 //!
-//! The relaxations are evaluated with `f32` arithmetic of the standard
-//! library (not the core's approximations): they describe, they bound
+//! The relaxations' angles are evaluated with `f32` arithmetic of the
+//! standard library (not the core's approximations): they describe, they bound
 //! nothing here.
 
 // The scorer visitor of the shared module is not used here.
@@ -32,6 +32,7 @@
 mod common;
 
 use l4kde::scene::SceneProblem;
+use l4kde_core::math::angle_diff;
 use l4kde_core::prelude::*;
 use l4kde_core::rng::Rng;
 use l4kde_core::select::exact::ExactDubinsScorer;
@@ -44,20 +45,15 @@ const ITERATIONS: u64 = 3_000;
 const QUERIES: usize = 40;
 const SAMPLES: usize = 3000;
 
-/// `a` wrapped into `[−π, π]`.
-fn wrap(a: f32) -> f32 {
-    (a + PI).rem_euclid(2.0 * PI) - PI
-}
-
 /// The three relaxations' lengths from pose `q` to pose `t` at radius `rho`:
 /// heading-aware, forward and backward.
 fn relaxations(q: &[f32; 3], t: &[f32; 3], rho: f32) -> [f32; 3] {
     let (dx, dy) = (t[0] - q[0], t[1] - q[1]);
     let d = dx.hypot(dy);
     let chord = dy.atan2(dx);
-    let alpha = wrap(chord - q[2]).abs();
-    let beta = wrap(t[2] - chord).abs();
-    let turn = wrap(t[2] - q[2]).abs();
+    let alpha = angle_diff(chord, q[2]).abs();
+    let beta = angle_diff(t[2], chord).abs();
+    let turn = angle_diff(t[2], q[2]).abs();
     let (c, s) = (q[2].cos(), q[2].sin());
     let forward = pose_to_point_length(c * dx + s * dy, c * dy - s * dx, rho);
     let back = t[2] + PI;
@@ -70,12 +66,7 @@ fn relaxations(q: &[f32; 3], t: &[f32; 3], rho: f32) -> [f32; 3] {
     ]
 }
 
-/// The median of `v` (NaN for none).
-fn median(mut v: Vec<f32>) -> f32 {
-    v.sort_by(f32::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f32::NAN)
-}
-
+/// One table row: the leaves of `bucket` nodes opened in vain on `p`'s trees.
 fn report(name: &str, p: &Problem<'_, DubinsCar>, turn_rate: f32, bucket: usize) {
     let sys = p.system();
     let rho = 1.0 / turn_rate;
@@ -128,14 +119,14 @@ fn report(name: &str, p: &Problem<'_, DubinsCar>, turn_rate: f32, bucket: usize)
             }
         }
     }
-    let [a, b, c] = reach.map(median);
+    let [a, b, c] = reach.map(common::median);
     println!(
         "| {name} | {bucket} | {} | {} / {} / {} | {a:.2} / {b:.2} / {c:.2} | {:.2} |",
         cells.len(),
         largest[0],
         largest[1],
         largest[2],
-        median(cells)
+        common::median(cells)
     );
 }
 

@@ -199,3 +199,10 @@ pub fn bounding_box<X: Vector>(ids: &[usize], states: &[X]) -> (X, X) {
     }
     (lo, hi)
 }
+
+/// The median of `v` (the upper one of an even count; NaN for none).
+#[allow(dead_code)] // not every example takes medians
+pub fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(f32::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f32::NAN)
+}
