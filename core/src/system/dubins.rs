@@ -421,6 +421,24 @@ impl System for DubinsCar {
         box_time_lower_bound(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
     }
 
+    /// The backward relaxation over the leaf's rectangle.
+    fn refines_leaf_bounds(&self) -> bool {
+        true
+    }
+
+    /// [`leaf_time_lower_bound`](super::dubins_backward::leaf_time_lower_bound):
+    /// the node bound is at least its backward relaxation.
+    fn time_lower_bound_leaf_prepared(
+        &self,
+        lo: &[f32; 3],
+        hi: &[f32; 3],
+        b: &[f32; 3],
+        pb: &Prepared,
+    ) -> f32 {
+        let p = &self.params;
+        super::dubins_backward::leaf_time_lower_bound(lo, hi, b, pb, p.turn_rate, p.speed_max)
+    }
+
     /// `N` cells in the lanes of one register on x86-64
     /// (`box_time_lower_bounds_lanes`), the same bits as `N` calls.
     #[cfg(target_arch = "x86_64")]
@@ -1385,7 +1403,8 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 
 /// A lower bound on the length of every forward path of curvature at most
 /// `1/ρ` from the origin, heading along `+x`, to the point `(x, y)`, any
-/// final heading, for `y ≥ 0` (mirror the point otherwise):
+/// final heading. The point is mirrored to `y ≥ 0` first (the length is
+/// symmetric in `y`), where:
 ///
 /// * if the point lies outside both turning circles (centres `(0, ±ρ)`,
 ///   radius `ρ`), the length of the shorter of the two paths *turn at full
@@ -1402,7 +1421,14 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 ///   (`inside_left_circle_lanes` in the source), more than `πρ`; on a band of relative
 ///   width `INSIDE_MARGIN` inside the circle's edge, where float rounding
 ///   could put a point on the wrong side of the jump between the two
-///   formulas, it answers 0, which is always a bound.
+///   formulas, the smaller of that and `ρ·φ_c`, `φ_c ∈ [0, 2π)` being the
+///   turn along the circle from the start to the point's direction from
+///   the centre `c`. That bounds LS to every point outside the circle:
+///   LS turns by `φ = φ_c − atan(t/ρ)` (mod 2π, as the tangent point lies
+///   `atan(t/ρ)` short of that direction) and then drives `t`, and
+///   `t ≥ ρ·atan(t/ρ)`; where the subtraction wraps, `φ` is near 2π and
+///   longer still. (Index leaves are bounded on the same band,
+///   [`backward_leaf_length`](super::dubins_backward::backward_leaf_length).)
 ///
 /// `φ` is the angle of the complex product `(p − c)·(t + iρ)`, computed
 /// with one [`atan2_approx`]: its raw value is within `ε` of an angle
@@ -1427,7 +1453,7 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 /// million random points agree, in `f64`.) So only LS is computed.
 #[inline]
 pub fn pose_to_point_length(x: f32, y: f32, rho: f32) -> f32 {
-    pose_to_point_lanes(x, y, rho)
+    pose_to_point_lanes(x, y.abs(), rho)
 }
 
 /// [`pose_to_point_length`] on [`Lanes`], without branches.
@@ -1437,9 +1463,10 @@ fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
     let (r, r2) = (c(rho), c(rho * rho));
     let yl = y - r;
     let dl2 = x * x + yl * yl;
-    // Inside the left circle the root is of a negative number (NaN); the
-    // result is replaced by 0 below.
-    let tl = (dl2 - r2).sqrt();
+    // Inside the left circle the tangent is taken as 0: `l` is then `ρ`
+    // times the turn along the circle to the point's direction from its
+    // centre (`φ_c`), what the band below needs.
+    let tl = (dl2 - r2).max(c(0.0)).sqrt();
     // φ = angle(p − c) + atan(ρ/t) is the angle of the product of the
     // complex numbers (p − c) and (t + iρ): one arctangent. LS, centre
     // (0, ρ), is never longer than RS for y ≥ 0 (see above). (Plain
@@ -1449,16 +1476,17 @@ fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
     // Inside the left circle the shortest path is a right turn then a left
     // one (`inside_left_circle_lanes`); on a thin band inside the circle's
     // edge, where float rounding could put a point on the wrong side of
-    // the discontinuity, the bound is 0.
+    // the discontinuity, the bound is the smaller of that and `ρ·φ_c`,
+    // which bounds LS everywhere outside the circle (below).
     let deep = dl2.lt(r2 * c(1.0 - INSIDE_MARGIN));
-    // Most groups of nodes have none deep inside: skip the RL lengths
-    // then (the lanes that would read them are none).
-    let inside = if V::any(deep) {
+    // Most groups of nodes have none inside: skip the RL lengths then (the
+    // lanes that would read them are none).
+    let inside = if V::any(dl2.lt(r2)) {
         inside_left_circle_lanes(x, y, rho)
     } else {
         c(0.0)
     };
-    V::select(dl2.ge(r2), l, V::select(deep, inside, c(0.0)))
+    V::select(dl2.ge(r2), l, V::select(deep, inside, inside.min(l)))
 }
 
 /// The relative band `1 − INSIDE_MARGIN ≤ |p − c|² / ρ² < 1` inside a
