@@ -173,25 +173,6 @@ fn box_bounds_never_exceed_the_bound_of_a_point_in_the_box() {
     eprintln!("trailer: mean box/point bound {r:.3}");
 }
 
-/// The default car at turn rate `turn_rate`.
-fn car_at(turn_rate: f32) -> DubinsCar {
-    DubinsCar::new(DubinsParams {
-        turn_rate,
-        ..DubinsParams::default()
-    })
-    .unwrap()
-}
-
-/// The `k`-th of the poses a box check draws in `[lo, hi]`: every eighth
-/// the low corner, the next the high one, the rest uniform.
-fn pose_in_box<const N: usize>(rng: &mut Rng, lo: &[f32; N], hi: &[f32; N], k: usize) -> [f32; N] {
-    core::array::from_fn(|i| match k % 8 {
-        0 => lo[i],
-        1 => hi[i],
-        _ => rng.range(lo[i], hi[i]),
-    })
-}
-
 #[test]
 fn cell_bounds_near_the_targets_turning_circles_stay_below_every_pose() {
     // The car's cell bound is tightest, and its margins thinnest, for
@@ -203,7 +184,11 @@ fn cell_bounds_near_the_targets_turning_circles_stay_below_every_pose() {
     let pi = core::f32::consts::PI;
     let mut rng = Rng::seed(77);
     for &turn_rate in &[0.5f32, 1.38, pi] {
-        let car = car_at(turn_rate);
+        let car = DubinsCar::new(DubinsParams {
+            turn_rate,
+            ..DubinsParams::default()
+        })
+        .unwrap();
         let rho = 1.0 / turn_rate;
         for round in 0..6_000 {
             let th = rng.range(-pi, pi);
@@ -227,7 +212,14 @@ fn cell_bounds_near_the_targets_turning_circles_stay_below_every_pose() {
             let pt = car.prepare(&target);
             let bb = car.time_lower_bound_box_prepared(&lo, &hi, &target, &pt);
             for k in 0..64 {
-                let p = pose_in_box(&mut rng, &lo, &hi, k);
+                let mut p = [0.0f32; 3];
+                for i in 0..3 {
+                    p[i] = match k % 8 {
+                        0 => lo[i],
+                        1 => hi[i],
+                        _ => rng.range(lo[i], hi[i]),
+                    };
+                }
                 let bp = car.time_lower_bound(&p, &target);
                 assert!(
                     bb <= bp,
@@ -746,161 +738,34 @@ fn pose_to_point_relaxation_is_symmetric_in_y() {
 }
 
 #[test]
-fn leaf_bounds_stay_below_every_pose_near_and_inside_the_turning_circles() {
-    // The car's leaf bound (the backward relaxation over the rectangle)
-    // is tightest and its margins thinnest on rectangles at, across and
-    // inside the target's turning circles. Rectangles are drawn there
-    // (centres 0 to 1.5 ρ from a circle's centre, or anywhere within 4 ρ),
-    // and the leaf bound must stay below the node bound of 64 poses in
-    // each (corners and edges included) and of poses on the node bound's
-    // band just inside each circle's edge; it must also exceed the cell
-    // bound on many of them, and come near the sampled minimum.
+fn pose_to_point_relaxation_on_the_band_inside_a_circles_edge() {
+    // On the band just inside a turning circle's edge the relaxation is
+    // the smaller of the RL length and ρ·φ_c: never above the Dubins
+    // length to any of 1 440 final headings, and positive away from the
+    // start (where φ_c is not small).
+    use l4kde_core::system::dubins::pose_to_point_length;
     let pi = core::f32::consts::PI;
-    let mut rng = Rng::seed(79);
-    for &turn_rate in &[0.5f32, 1.38, pi] {
-        let car = car_at(turn_rate);
-        let rho = 1.0 / turn_rate;
-        let (mut above_cell, mut tight, mut rounds) = (0usize, 0.0f64, 0usize);
-        for round in 0..6_000 {
-            let th = rng.range(-pi, pi);
-            let target = [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), th];
-            let centres = [1.0f32, -1.0].map(|side| {
-                [
-                    target[0] - side * rho * th.sin(),
-                    target[1] + side * rho * th.cos(),
-                ]
-            });
-            let centre = centres[round % 2];
-            let (r, a) = if round % 3 == 0 {
-                (rho * rng.range(0.0, 4.0), rng.range(-pi, pi))
-            } else {
-                (rho * rng.range(0.0, 1.5), rng.range(-pi, pi))
-            };
-            let c = [centre[0] + r * a.cos(), centre[1] + r * a.sin()];
-            let w = rho * [0.01f32, 0.05, 0.2, 0.6, 1.5][round % 5];
-            let lo = [c[0] - 0.5 * w, c[1] - 0.3 * w, -pi];
-            let hi = [c[0] + 0.5 * w, c[1] + 0.7 * w, pi - 1e-6];
-            let pt = car.prepare(&target);
-            let leaf = car.time_lower_bound_leaf_prepared(&lo, &hi, &target, &pt);
-            let cell = car.time_lower_bound_box_prepared(&lo, &hi, &target, &pt);
-            assert!(leaf >= 0.0 && leaf.is_finite());
-            let mut smallest = f32::INFINITY;
-            let check = |p: [f32; 3]| {
-                let bp = car.time_lower_bound(&p, &target);
-                assert!(
-                    leaf <= bp,
-                    "Ω = {turn_rate}: leaf bound {leaf} > node bound {bp}: cell {lo:?}..{hi:?}, pose {p:?}, target {target:?}"
-                );
-                bp
-            };
-            for k in 0..64 {
-                let p = pose_in_box(&mut rng, &lo, &hi, k);
-                smallest = smallest.min(check(p));
-            }
-            // The band inside each circle's edge, where the node bound's
-            // backward relaxation takes its smaller value.
-            for o in centres {
-                for _ in 0..32 {
-                    let (rr, aa) = (
-                        rho * (1.0 - rng.range(0.0, 1e-3)).sqrt(),
-                        rng.range(-pi, pi),
-                    );
-                    let p = [
-                        o[0] + rr * aa.cos(),
-                        o[1] + rr * aa.sin(),
-                        rng.range(-pi, pi),
-                    ];
-                    if (lo[0]..=hi[0]).contains(&p[0]) && (lo[1]..=hi[1]).contains(&p[1]) {
-                        check(p);
-                    }
-                }
-            }
-            if leaf > cell {
-                above_cell += 1;
-            }
-            if smallest > 0.0 {
-                tight += f64::from(leaf.max(cell) / smallest);
-                rounds += 1;
+    let mut rng = Rng::seed(37);
+    for &rho in &[0.3f32, 1.5, 2.0] {
+        let mut positive = 0;
+        for _ in 0..300 {
+            let r = rho * (1.0 - rng.range(0.0, 1e-3)).sqrt();
+            let a = rng.range(-pi, pi);
+            let p = [r * a.cos(), rho + r * a.sin()];
+            let relax = pose_to_point_length(p[0], p[1], rho);
+            let best = best_over_headings(p, rho, 1440);
+            // Near the start the paths turn almost fully, where the `f32`
+            // Dubins reference errs by up to about 10⁻³ρ (one such point,
+            // ρ = 0.3: 1.84961 against 1.84987 in `f64` over 200 000
+            // headings, the bound 1.84984).
+            assert!(
+                relax <= best * (1.0 + 1e-5) + 1e-3 * rho,
+                "ρ={rho} {p:?}: {relax} > {best}"
+            );
+            if relax > 0.1 * rho {
+                positive += 1;
             }
         }
-        let tight = tight / rounds as f64;
-        eprintln!(
-            "Ω = {turn_rate}: leaf bound above the cell bound on {above_cell} of 6000, \
-             mean max(leaf, cell) / smallest node bound {tight:.3}"
-        );
-        assert!(
-            above_cell > 1_000,
-            "Ω = {turn_rate}: the leaf bound rarely helps"
-        );
-        assert!(tight > 0.7, "Ω = {turn_rate}: the leaf bound is loose");
-    }
-}
-
-#[test]
-fn rl_turn_floor_stays_below_the_rl_turn_and_falls() {
-    // g(r) = 2δ + ε of `dubins_backward`, in f64, on a fine grid.
-    use l4kde_core::system::dubins_backward::rl_turn_floor;
-    let g = |r: f64| {
-        let d = ((r * r + 3.0) / (4.0 * r)).min(1.0).acos();
-        let e = ((r * r - 3.0) / (2.0 * r)).clamp(-1.0, 1.0).acos();
-        2.0 * d + e
-    };
-    let mut prev = f32::INFINITY;
-    for i in 0..=40_000 {
-        let r = 1.0 + 2.2 * f64::from(i) / 40_000.0;
-        let floor = rl_turn_floor(r as f32);
-        let exact = if r >= 3.0 { 0.0 } else { g(r) };
-        assert!(
-            f64::from(floor) <= exact + 1e-6,
-            "r = {r}: {floor} > {exact}"
-        );
-        assert!(
-            exact - f64::from(floor) < 0.12,
-            "r = {r}: {floor} ≪ {exact}"
-        );
-        assert!(floor <= prev + 1e-6, "r = {r}: not falling");
-        prev = floor;
-    }
-}
-
-#[test]
-fn trailer_leaf_bounds_stay_below_every_rig_in_the_leaf() {
-    // The trailer's leaf bound is the car's on the tractor's coordinates:
-    // below the node bound of every rig in the leaf, on rectangles drawn
-    // at and across the target tractor's turning circles.
-    let pi = core::f32::consts::PI;
-    let mut rng = Rng::seed(83);
-    for t in rigs() {
-        let rho = 1.0 / t.params().turn_rate;
-        let mut above_cell = 0usize;
-        for round in 0..3_000 {
-            let target = random_rig(&mut rng, 3.0, &t);
-            let side = if round % 2 == 0 { 1.0 } else { -1.0 };
-            let centre = [
-                target[0] - side * rho * target[2].sin(),
-                target[1] + side * rho * target[2].cos(),
-            ];
-            let (r, a) = (rho * rng.range(0.0, 2.0), rng.range(-pi, pi));
-            let c = [centre[0] + r * a.cos(), centre[1] + r * a.sin()];
-            let w = rho * [0.02f32, 0.2, 0.8][round % 3];
-            let lo = [c[0] - 0.5 * w, c[1] - 0.4 * w, -pi, -pi];
-            let hi = [c[0] + 0.5 * w, c[1] + 0.6 * w, pi - 1e-6, pi - 1e-6];
-            let pt = t.prepare(&target);
-            let leaf = t.time_lower_bound_leaf_prepared(&lo, &hi, &target, &pt);
-            let cell = t.time_lower_bound_box_prepared(&lo, &hi, &target, &pt);
-            assert!(leaf >= 0.0 && leaf.is_finite());
-            if leaf > cell {
-                above_cell += 1;
-            }
-            for k in 0..32 {
-                let p = pose_in_box(&mut rng, &lo, &hi, k);
-                let bp = t.time_lower_bound(&p, &target);
-                assert!(
-                    leaf <= bp,
-                    "leaf bound {leaf} > node bound {bp}: cell {lo:?}..{hi:?}, rig {p:?}, target {target:?}"
-                );
-            }
-        }
-        assert!(above_cell > 500, "the trailer's leaf bound rarely helps");
+        assert!(positive > 250, "ρ={rho}: the band answers about 0");
     }
 }

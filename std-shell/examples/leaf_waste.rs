@@ -19,11 +19,6 @@
 //!   one the search prunes with, raised by the scorer's refinement: the
 //!   car's six-word bound) is at least `p*`;
 //! * `node bounds`: the nodes of the opened leaves;
-//! * `opened with the leaf bound`, `its node bounds`: the same with the
-//!   scorer's leaf bound as well (the car's backward relaxation over the
-//!   leaf's rectangle, `l4kde_core::system::dubins_backward`), which the
-//!   search asks for before it opens a leaf of at least
-//!   `REFINE_MIN_POINTS` nodes: leaves whose larger bound is below `p*`;
 //! * `with 4 heading bins`: the nodes an ideal search would bound if each
 //!   leaf also kept the boxes of four groups of its nodes by heading and
 //!   bounded only the groups whose box bound is below `p*`;
@@ -43,7 +38,6 @@
 #[macro_use]
 mod common;
 
-use l4kde_core::index::REFINE_MIN_POINTS;
 use l4kde_core::prelude::*;
 use l4kde_core::rng::Rng;
 use l4kde_core::select::TransitionScorer;
@@ -88,8 +82,6 @@ struct Counts {
     opened: f64,
     empty: f64,
     bounded: f64,
-    refined_opened: f64,
-    refined_bounded: f64,
     binned: f64,
     needed: f64,
     /// Per leaf opened in vain (sampled queries): its cell bound and the
@@ -172,11 +164,6 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
                     }
                     c.opened += 1.0;
                     c.bounded += leaf.ids.len() as f64;
-                    let big = leaf.ids.len() >= REFINE_MIN_POINTS as usize;
-                    if !(big && scorer.lower_bound_leaf_prepared(sys, lo, hi, &pt) >= p_star) {
-                        c.refined_opened += 1.0;
-                        c.refined_bounded += leaf.ids.len() as f64;
-                    }
                     let node_min = leaf
                         .ids
                         .iter()
@@ -212,12 +199,10 @@ fn report<S: System>(name: &str, p: &Problem<'_, S>, scorer: &mut impl Transitio
         let q = c.queries.max(1) as f64;
         let with_pose = c.vain.iter().filter(|v| v.2).count() as f64 / c.vain.len().max(1) as f64;
         println!(
-            "| {name} | {bucket} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {bucket} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} |",
             c.opened / q,
             c.empty / q,
             c.bounded / q,
-            c.refined_opened / q,
-            c.refined_bounded / q,
             c.binned / q,
             c.needed / q,
             common::median(c.vain.iter().map(|v| v.0).collect()),
@@ -233,10 +218,10 @@ report_visitor!(Report, report);
 fn main() {
     println!(
         "| scene, scorer | leaf size | opened | no node below p* | node bounds \
-         | opened with the leaf bound | its node bounds | with {BINS} heading bins | needed | in vain: cell / node | box / node | box below p* \
+         | with {BINS} heading bins | needed | in vain: cell / node | box / node | box below p* \
          | unraised node / node |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for (file, turn_rate) in [
         ("dubins_pocket", Some(0.5)),
         ("dubins_maze", Some(0.5)),

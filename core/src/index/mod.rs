@@ -78,8 +78,8 @@ pub use heap::HeapItem;
 pub use kd::{IndexArrays, IndexStorage, KdIndex, KdNode, Link};
 pub use leaf_lists::{LeafList, LeafListStorage};
 pub use point_set::PointSet;
+pub use search::Visitor;
 pub(crate) use search::LEAF_CHUNK;
-pub use search::{Visitor, REFINE_MIN_POINTS};
 
 use crate::math::wrap_angle;
 use crate::system::{weighted_sq_distance, System, Vector};

@@ -8,15 +8,6 @@
 //! [`Visitor::flush`] before concluding, since a flush can tighten the
 //! bound. With bounds that never exceed the true values, every point whose
 //! true value is within the final bound is visited: the search is exact.
-//!
-//! A visitor may also have a second, dearer bound for a leaf
-//! ([`Visitor::leaf_bound`]: the car's backward relaxation over the leaf's
-//! rectangle). The search asks for it when a leaf of at least
-//! [`REFINE_MIN_POINTS`] points is about to be opened, where it would
-//! otherwise bound every point: a leaf whose second bound exceeds the
-//! visitor's bound is dropped, and one that something queued now comes
-//! before goes back into the queue at that bound, tagged so that it is not
-//! asked again. Both stay lower bounds, so the answer is the same.
 
 use super::heap::{HeapItem, MinHeap};
 use super::kd::{KdIndex, KdNode};
@@ -36,20 +27,9 @@ const RUN: u32 = 1 << 30;
 /// their headers.
 const RUN_ROOM_MIN: usize = 4 * (LEAF_CHUNK + 1);
 
-/// The fewest points a leaf must hold for the search to ask its
-/// [`Visitor::leaf_bound`]: a smaller leaf costs about what the car's
-/// leaf bound does to compute. Against refining every leaf, RRT on the
-/// pocket at Ω = 0.5 ran 4 % faster with the learned and the exact
-/// selector, on the maze 0.6–2 % slower (same trees).
-pub const REFINE_MIN_POINTS: u32 = 16;
-
-/// Item tag of a leaf entry queued again at its leaf bound
-/// ([`Visitor::leaf_bound`]), which is then not asked for again.
-const REFINED: u32 = 1 << 29;
-
 /// The largest node pool an index uses: node indices must not carry the
-/// [`RUN`], [`POINT`] or [`REFINED`] tag.
-pub(super) const MAX_POOL: usize = REFINED as usize - 1;
+/// [`RUN`] or [`POINT`] tag.
+pub(super) const MAX_POOL: usize = RUN as usize - 1;
 
 /// Points of a leaf handed to [`Visitor::point_bounds`] at once: a whole
 /// leaf of the learned and exact selectors' bucket
@@ -136,24 +116,6 @@ pub trait Visitor<X> {
     #[inline(always)]
     fn prefetch(&self, id: u32, filled: bool) {
         let _ = (id, filled);
-    }
-
-    /// Whether the search should ask [`Visitor::leaf_bound`] before it
-    /// opens a leaf. The default is `false`.
-    fn refines_leaves(&self) -> bool {
-        false
-    }
-
-    /// A second bound of a leaf's cell, dearer than [`Visitor::box_bound`]
-    /// and under the same contract, asked for (by a visitor that
-    /// [refines](Visitor::refines_leaves) leaves) when the leaf is about
-    /// to be opened: where it exceeds the leaf's queue key the search
-    /// drops the leaf (above [`Visitor::bound`]) or queues it again at
-    /// that bound (when something queued comes first). The default is
-    /// `−∞` (no refinement).
-    fn leaf_bound(&mut self, lo: &X, hi: &X, key_lo: f32) -> f32 {
-        let _ = (lo, hi, key_lo);
-        f32::NEG_INFINITY
     }
 
     /// Whether the search should hand leaves to [`Visitor::point_bounds`]
@@ -332,7 +294,6 @@ impl<X: Vector> KdIndex<'_, X> {
         let point_room = self.heap.len().saturating_sub(self.live_nodes as usize);
         let batches = visitor.batches_points();
         let pairs = visitor.pairs_boxes();
-        let refines = batches && visitor.refines_leaves();
         let use_runs = batches && point_room >= RUN_ROOM_MIN;
         let (queue, run_items) = if use_runs {
             let split = (self.live_nodes as usize).min(self.heap.len());
@@ -397,27 +358,9 @@ impl<X: Vector> KdIndex<'_, X> {
                 visited += 1;
                 continue;
             }
-            let Some(node) = nodes.get((item & !REFINED) as usize) else {
+            let Some(node) = nodes.get(item as usize) else {
                 continue;
             };
-            if refines && node.is_leaf() && item & REFINED == 0 && node.count() >= REFINE_MIN_POINTS
-            {
-                // A leaf about to be opened: its dearer bound first. Above
-                // the visitor's bound it is dropped; behind something
-                // queued it waits there (the popped entry's slot is free).
-                let key = sane(visitor.leaf_bound(node.lo(), node.hi(), node.key_lo()));
-                if key > entry.key() {
-                    if key > bound {
-                        continue;
-                    }
-                    if heap.peek().is_some_and(|t| t.key() < key)
-                        && heap.push(key, item | REFINED).is_ok()
-                    {
-                        continue;
-                    }
-                }
-            }
-            let item = item & !REFINED;
             if node.is_leaf() && !batches {
                 let mut id = node.child;
                 while let Some(&link) = links.get(id as usize) {

@@ -203,20 +203,6 @@ impl TransitionScorer<DubinsCar> for ExactDubinsScorer {
         car.time_lower_bound_boxes_prepared(lo, hi, &to.state, &to.prepared)
     }
 
-    fn refines_leaves(&self, car: &DubinsCar) -> bool {
-        car.refines_leaf_bounds()
-    }
-
-    fn lower_bound_leaf_prepared(
-        &self,
-        car: &DubinsCar,
-        lo: &[f32; 3],
-        hi: &[f32; 3],
-        to: &PreparedState<[f32; 3]>,
-    ) -> f32 {
-        car.time_lower_bound_leaf_prepared(lo, hi, &to.state, &to.prepared)
-    }
-
     fn batch_hint(&self) -> usize {
         self.batch
     }

@@ -824,25 +824,6 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         PREP
     }
 
-    /// Scorers that prepare states and have a leaf bound
-    /// ([`TransitionScorer::refines_leaves`]).
-    fn refines_leaves(&self) -> bool {
-        PREP && self.scorer.refines_leaves(self.system)
-    }
-
-    /// [`Visitor::box_bound`] with the scorer's leaf bound.
-    #[inline]
-    fn leaf_bound(&mut self, lo: &S::State, hi: &S::State, cost_lo: f32) -> f32 {
-        let score = self
-            .scorer
-            .lower_bound_leaf_prepared(self.system, lo, hi, &self.target);
-        if COST {
-            self.cell_value(score, cost_lo)
-        } else {
-            score
-        }
-    }
-
     /// Starts loading node `id` and its prepared quantities, unless its
     /// leaf's slots are filled and will be read instead (not under an
     /// active-only filter that can drop nodes: see

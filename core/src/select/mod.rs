@@ -69,8 +69,7 @@ pub(crate) use prepared_time_scorer;
 /// prepared and batched forms are [`System::time_lower_bound`]'s,
 /// [`TransitionScorer::refines`] and [`TransitionScorer::refine_bounds`]
 /// are [`System::refines_bounds`] and [`System::refine_time_lower_bounds`],
-/// and the cell and leaf bounds are [`System::time_lower_bound_box`]'s and
-/// [`System::time_lower_bound_leaf_prepared`]'s (never above
+/// and the cell bounds are [`System::time_lower_bound_box`]'s (never above
 /// the bound of a state in the box, hence never above its score when the
 /// score is clamped to the bound). The learned and the bound scorers.
 macro_rules! system_time_bounds {
@@ -139,20 +138,6 @@ macro_rules! system_time_bounds {
             to: &$crate::system::PreparedState<S::State>,
         ) -> [f32; N] {
             system.time_lower_bound_boxes_prepared(lo, hi, &to.state, &to.prepared)
-        }
-
-        fn refines_leaves(&self, system: &S) -> bool {
-            system.refines_leaf_bounds()
-        }
-
-        fn lower_bound_leaf_prepared(
-            &self,
-            system: &S,
-            lo: &S::State,
-            hi: &S::State,
-            to: &$crate::system::PreparedState<S::State>,
-        ) -> f32 {
-            system.time_lower_bound_leaf_prepared(lo, hi, &to.state, &to.prepared)
         }
     };
 }
@@ -418,28 +403,6 @@ pub trait TransitionScorer<S: System> {
         to: &PreparedState<S::State>,
     ) -> [f32; N] {
         core::array::from_fn(|k| self.lower_bound_box_prepared(system, lo[k], hi[k], to))
-    }
-
-    /// Whether [`TransitionScorer::lower_bound_leaf_prepared`] can exceed
-    /// the cell bound (the search then asks for it before it opens a
-    /// leaf). The default is `false`.
-    fn refines_leaves(&self, _system: &S) -> bool {
-        false
-    }
-
-    /// A dearer cell bound for an index leaf the search is about to open:
-    /// never above [`TransitionScorer::lower_bound`] of a point in the box,
-    /// like [`TransitionScorer::lower_bound_box`] (the search takes the
-    /// larger). The default, 0, never prunes; scorers of obstacle-free
-    /// time return [`System::time_lower_bound_leaf_prepared`].
-    fn lower_bound_leaf_prepared(
-        &self,
-        _system: &S,
-        _lo: &S::State,
-        _hi: &S::State,
-        _to: &PreparedState<S::State>,
-    ) -> f32 {
-        0.0
     }
 
     /// How many candidates the bounded search should collect before calling

@@ -421,24 +421,6 @@ impl System for DubinsCar {
         box_time_lower_bound(lo, hi, b, [pb[0], pb[1]], p.turn_rate, p.speed_max)
     }
 
-    /// The backward relaxation over the leaf's rectangle.
-    fn refines_leaf_bounds(&self) -> bool {
-        true
-    }
-
-    /// [`leaf_time_lower_bound`](super::dubins_backward::leaf_time_lower_bound):
-    /// the node bound is at least its backward relaxation.
-    fn time_lower_bound_leaf_prepared(
-        &self,
-        lo: &[f32; 3],
-        hi: &[f32; 3],
-        b: &[f32; 3],
-        pb: &Prepared,
-    ) -> f32 {
-        let p = &self.params;
-        super::dubins_backward::leaf_time_lower_bound(lo, hi, b, pb, p.turn_rate, p.speed_max)
-    }
-
     /// `N` cells in the lanes of one register on x86-64
     /// (`box_time_lower_bounds_lanes`), the same bits as `N` calls.
     #[cfg(target_arch = "x86_64")]
@@ -1347,7 +1329,7 @@ fn length_lower_bound_lane<V: Lanes>(dx: V, dy: V, ca: V, sa: V, cb: V, sb: V, r
     let forward = pose_to_point_lanes(ax, ay, rho);
     let backward = pose_to_point_lanes(bx, by, rho);
     // Each relaxation is at least ρ times its bearing (`bearing_length`),
-    // which covers the band where `pose_to_point_lanes` answers 0.
+    // which covers the band where `pose_to_point_lanes` answers less.
     let bearings = bearing_length(alpha, rho).max(bearing_length(beta, rho));
     let l = heading.max(forward).max(backward).max(bearings);
     let l = both_turns_lanes(d, ga, gb, rho, l);
@@ -1427,8 +1409,7 @@ fn bearing_length<V: Lanes>(psi: V, rho: f32) -> V {
 ///   LS turns by `φ = φ_c − atan(t/ρ)` (mod 2π, as the tangent point lies
 ///   `atan(t/ρ)` short of that direction) and then drives `t`, and
 ///   `t ≥ ρ·atan(t/ρ)`; where the subtraction wraps, `φ` is near 2π and
-///   longer still. (Index leaves are bounded on the same band,
-///   [`backward_leaf_length`](super::dubins_backward::backward_leaf_length).)
+///   longer still.
 ///
 /// `φ` is the angle of the complex product `(p − c)·(t + iρ)`, computed
 /// with one [`atan2_approx`]: its raw value is within `ε` of an angle
@@ -1490,7 +1471,8 @@ fn pose_to_point_lanes<V: Lanes>(x: V, y: V, rho: f32) -> V {
 }
 
 /// The relative band `1 − INSIDE_MARGIN ≤ |p − c|² / ρ² < 1` inside a
-/// turning circle on which [`pose_to_point_length`] answers 0.
+/// turning circle on which [`pose_to_point_length`] answers the smaller
+/// of the RL length and `ρ·φ_c`.
 const INSIDE_MARGIN: f32 = 1e-3;
 
 /// The length of the shortest *right turn, then left turn* (RL) path from

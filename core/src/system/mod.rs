@@ -20,7 +20,6 @@
 //! Every trajectory cost in this crate is its duration.
 
 pub mod dubins;
-pub mod dubins_backward;
 pub mod dubins_words;
 pub mod pendulum;
 pub mod trailer;
@@ -264,30 +263,6 @@ pub trait System {
     ) -> f32 {
         let _ = pb;
         self.time_lower_bound_box(lo, hi, b)
-    }
-
-    /// Whether [`System::time_lower_bound_leaf_prepared`] can exceed the
-    /// cell bound: a search then asks for it before it opens a leaf. The
-    /// default is `false`.
-    fn refines_leaf_bounds(&self) -> bool {
-        false
-    }
-
-    /// A second, dearer cell bound that a search evaluates only for the
-    /// index leaves it is about to open (where it would otherwise bound
-    /// each node): never above [`System::time_lower_bound`] from a state in
-    /// the box `[lo, hi]` to `b` (prepared `pb`), float rounding included,
-    /// like [`System::time_lower_bound_box`]; the search takes the larger of
-    /// the two. The default, 0, never prunes.
-    fn time_lower_bound_leaf_prepared(
-        &self,
-        lo: &Self::State,
-        hi: &Self::State,
-        b: &Self::State,
-        pb: &Prepared,
-    ) -> f32 {
-        let _ = (lo, hi, b, pb);
-        0.0
     }
 
     /// [`System::time_lower_bound_box_prepared`] of `N` cells at once (a

@@ -648,36 +648,6 @@ impl System for Trailer {
         self.box_bound(lo, hi, b, [pb[0], pb[1]])
     }
 
-    /// The tractor's backward relaxation over the leaf's rectangle.
-    fn refines_leaf_bounds(&self) -> bool {
-        true
-    }
-
-    /// The car's leaf bound of the tractor's coordinates
-    /// ([`leaf_time_lower_bound`](super::dubins_backward::leaf_time_lower_bound)),
-    /// less the tractor's slack: the node bound's tractor term is at least
-    /// its backward relaxation.
-    fn time_lower_bound_leaf_prepared(
-        &self,
-        lo: &[f32; 4],
-        hi: &[f32; 4],
-        b: &[f32; 4],
-        pb: &super::Prepared,
-    ) -> f32 {
-        let p = &self.params;
-        let pose = |x: &[f32; 4]| [x[0], x[1], x[2]];
-        let (lo, hi, b) = (pose(lo), pose(hi), pose(b));
-        let tractor = super::dubins_backward::leaf_time_lower_bound(
-            &lo,
-            &hi,
-            &b,
-            pb,
-            p.turn_rate,
-            p.speed_max,
-        );
-        tractor * TRACTOR_SLACK
-    }
-
     /// `N` cells' tractor terms in the lanes of one register on x86-64
     /// (`dubins::box_time_lower_bounds_lanes`, as the car's), then each
     /// cell's trailer term: the same bits as `N` calls.
