@@ -42,16 +42,16 @@ const NODES: usize = 32;
 /// Poses sampled per cell for the continuum minimum.
 const SAMPLES: usize = 20_000;
 
-/// The target's position and heading in the frame of pose `a` (mirrored
-/// to `y ≥ 0`), and `a`'s position in the frame of the target pose `b`:
-/// the arguments of the forward and the backward pose-to-point length.
+/// The target's position in the frame of pose `a`, and `a`'s position in
+/// the frame of the target pose `b`: the arguments of the forward and the
+/// backward pose-to-point length (which mirrors them to `y ≥ 0` itself).
 fn frames(a: &[f32; 4], b: &[f32; 4]) -> ([f32; 2], [f32; 2]) {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let (ca, sa) = (cos(a[2]), sin(a[2]));
     let (cb, sb) = (cos(b[2]), sin(b[2]));
     (
-        [ca * dx + sa * dy, (ca * dy - sa * dx).abs()],
-        [cb * dx + sb * dy, (cb * dy - sb * dx).abs()],
+        [ca * dx + sa * dy, ca * dy - sa * dx],
+        [cb * dx + sb * dy, cb * dy - sb * dx],
     )
 }
 

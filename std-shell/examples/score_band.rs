@@ -57,9 +57,9 @@ fn report<S: System>(
         nodes += states.len();
         let mut qrng = Rng::seed(seed ^ 0x5155_4552);
         let mut scores = vec![0.0f32; states.len()];
+        let mut bounds = vec![0.0f32; states.len()];
         for _ in 0..QUERIES {
             let t = p.sample_target(0.0, &mut qrng);
-            let mut bounds = vec![0.0f32; states.len()];
             common::pruning_bounds(sys, scorer, &states, &prepared, &t, &mut bounds);
             scorer.score_batch(sys, &states, &t, &mut scores);
             let Some((best, p_star)) = scores
