@@ -22,6 +22,10 @@ const POINT: u32 = 1 << 31;
 /// (see [`Runs`]). Node indices stay below it ([`MAX_POOL`]).
 const RUN: u32 = 1 << 30;
 
+/// The key of a run's header that marks it to be raised (see
+/// [`Visitor::bounds_final`]); unmarked headers have key 0.
+const TO_RAISE: f32 = 1.0;
+
 /// The least room beyond the node pool (queue slots) with which the search
 /// keeps a batching visitor's points as runs: four full leaf chunks and
 /// their headers.
@@ -125,6 +129,27 @@ pub trait Visitor<X> {
         false
     }
 
+    /// Whether the bounds that [`Visitor::point_bounds`] (or
+    /// [`Visitor::slab_point_bounds`]) gives now are final. A visitor
+    /// whose bounds can later be raised to tighter ones (a search that
+    /// raises them only once something has been scored) answers `false`
+    /// until then: the search marks the run of a leaf bounded meanwhile,
+    /// and before it visits a point of such a run while this answers
+    /// `true`, it drops the run's points whose bound exceeds
+    /// [`Visitor::bound`] and has the others raised at once by
+    /// [`Visitor::raise_bounds`]. The default is `true` (nothing to raise).
+    fn bounds_final(&mut self) -> bool {
+        true
+    }
+
+    /// Raises each `bounds[i]`, a bound this visitor gave point `ids[i]`
+    /// while [`Visitor::bounds_final`] answered `false`, to a bound it
+    /// would give now: never above the point's true value, so the search
+    /// stays exact. The default leaves them as they are.
+    fn raise_bounds(&mut self, ids: &[u32], bounds: &mut [f32]) {
+        let _ = (ids, bounds);
+    }
+
     /// Point `id`, reached in increasing order of its bound `bound`.
     fn visit(&mut self, id: u32, bound: f32);
 
@@ -201,15 +226,65 @@ impl Runs<'_> {
     }
 
     /// Closes the run: its offset and smallest bound, or `None` if it
-    /// holds no point (nothing is kept).
+    /// holds no point (nothing is kept). `to_raise`: its bounds are not
+    /// final (see [`Visitor::bounds_final`]); the header's key marks it.
     #[inline]
-    fn finish(&mut self, run: OpenRun) -> Option<(u32, f32)> {
+    fn finish(&mut self, run: OpenRun, to_raise: bool) -> Option<(u32, f32)> {
         let points = self.items.get_mut(run.start + 1..run.end)?;
         let n = points.len() as u32;
         let key = min_last(points)?;
-        *self.items.get_mut(run.start)? = HeapItem::new(0.0, n);
+        let mark = if to_raise { TO_RAISE } else { 0.0 };
+        *self.items.get_mut(run.start)? = HeapItem::new(mark, n);
         self.used = run.end;
         Some((run.start as u32, key))
+    }
+
+    /// Whether the run at `offset` is marked to be raised.
+    #[inline]
+    fn to_raise(&self, offset: u32) -> bool {
+        self.items
+            .get(offset as usize)
+            .is_some_and(|h| h.key() == TO_RAISE)
+    }
+
+    /// Raises the run at `offset` (see [`Visitor::bounds_final`]): drops
+    /// its points whose bound exceeds `bound`, has the visitor raise the
+    /// others, drops again those whose raised bound exceeds `bound`, and
+    /// clears the mark. Returns the run's new smallest bound, `None` if no
+    /// point is left.
+    fn raise<X, V: Visitor<X>>(&mut self, offset: u32, bound: f32, visitor: &mut V) -> Option<f32> {
+        let start = offset as usize;
+        let n = self.items.get(start)?.item() as usize;
+        let points = self.items.get_mut(start + 1..start + 1 + n)?;
+        let mut m = 0;
+        for i in 0..n {
+            if points[i].key() <= bound {
+                points[m] = points[i];
+                m += 1;
+            }
+        }
+        let mut kept = 0;
+        let mut at = 0;
+        while at < m {
+            let k = (m - at).min(LEAF_CHUNK);
+            let mut ids = [0u32; LEAF_CHUNK];
+            let mut keys = [0.0f32; LEAF_CHUNK];
+            for (j, p) in points[at..at + k].iter().enumerate() {
+                ids[j] = p.item();
+                keys[j] = p.key();
+            }
+            visitor.raise_bounds(&ids[..k], &mut keys[..k]);
+            for j in 0..k {
+                let key = sane(keys[j]);
+                if key <= bound {
+                    points[kept] = HeapItem::new(key, ids[j]);
+                    kept += 1;
+                }
+            }
+            at += k;
+        }
+        *self.items.get_mut(start)? = HeapItem::new(0.0, kept as u32);
+        min_last(self.items.get_mut(start + 1..start + 1 + kept)?)
     }
 
     /// Removes the smallest point of the run at `offset` (its id and
@@ -218,12 +293,14 @@ impl Runs<'_> {
     #[inline]
     fn take(&mut self, offset: u32) -> Option<(HeapItem, Option<f32>)> {
         let start = offset as usize;
-        let n = self.items.get(start)?.item() as usize;
+        let header = *self.items.get(start)?;
+        let n = header.item() as usize;
         let points = self.items.get_mut(start + 1..start + 1 + n)?;
         let (last, rest) = points.split_last_mut()?;
         let last = *last;
         let next = min_last(rest);
-        *self.items.get_mut(start)? = HeapItem::new(0.0, (n - 1) as u32);
+        // The mark (see `finish`) stays.
+        *self.items.get_mut(start)? = HeapItem::new(header.key(), (n - 1) as u32);
         Some((last, next))
     }
 }
@@ -342,7 +419,21 @@ impl<X: Vector> KdIndex<'_, X> {
                 continue;
             }
             if use_runs && item & RUN != 0 {
-                let Some((point, rest)) = runs.take(item & !RUN) else {
+                let offset = item & !RUN;
+                if runs.to_raise(offset) && visitor.bounds_final() {
+                    // Raised once, then back in the queue at its new
+                    // smallest bound (never below the one it was popped at).
+                    if let Some(key) = runs.raise(offset, bound, visitor) {
+                        let again = HeapItem::new(key, item);
+                        if heap.peek().is_none_or(|t| key <= t.key())
+                            || heap.push(key, item).is_err()
+                        {
+                            next = Some(again);
+                        }
+                    }
+                    continue;
+                }
+                let Some((point, rest)) = runs.take(offset) else {
                     continue;
                 };
                 if let Some(key) = rest {
@@ -392,6 +483,9 @@ impl<X: Vector> KdIndex<'_, X> {
                 let mut at = 0usize;
                 // Whether every chunk of the copy left the visitor's slots filled.
                 let mut filled_all = true;
+                // Asked before the leaf's points are bounded: a visit
+                // among them (no room in the run storage) can flush.
+                let to_raise = use_runs && !visitor.bounds_final();
                 loop {
                     let mut k = 0;
                     if let Some(copy) = copy {
@@ -458,7 +552,7 @@ impl<X: Vector> KdIndex<'_, X> {
                         l.set_filled(item as usize);
                     }
                 }
-                if let Some((offset, key)) = runs.finish(run) {
+                if let Some((offset, key)) = runs.finish(run, to_raise) {
                     // The queue holds at most one entry per reachable
                     // node (see above): this push fits.
                     let entry = HeapItem::new(key, offset | RUN);

@@ -413,10 +413,13 @@ fn batched_knn<'a>(
 /// Runs of leaf points: the k nearest equal brute force, with a queue
 /// that has room for every run (then points come in increasing bound, as
 /// single entries did), with none (every run is visited when its leaf is
-/// opened), and with leaves of duplicates longer than one chunk.
+/// opened), and with leaves of duplicates longer than one chunk; and so
+/// they do through [`LazyKnn`], whose runs bounded loosely are raised
+/// before their points are visited.
 #[test]
 fn leaf_runs_stay_exact_with_and_without_room() {
     const IDS: usize = 400;
+    let mut raised = 0;
     // (seed, clustered, node pool, queue slots beyond the pool): a pool
     // of 40 runs out, so leaves hold far more than one chunk and every
     // node is live; then 0–20 extra slots are too few for runs (single
@@ -447,7 +450,19 @@ fn leaf_runs_stay_exact_with_and_without_room() {
             let v = batched_knn(&mut index, &points, metric, target, k);
             let all = brute(&points, &metric, &target);
             assert_eq!(v.best, all[..k], "seed {seed}, query {q}");
+            let lazy = lazy_knn(&mut index, &points, metric, target, k);
+            assert_eq!(lazy.inner.best, all[..k], "seed {seed}, query {q}, raised");
+            raised += lazy.raised;
+            // With room for every run, every point visited once the
+            // visitor holds `k` points comes with its raised bound;
+            // without, points are visited as they are bounded (single
+            // entries, or the runs' overflow).
             if extra >= 512 {
+                assert!(
+                    lazy.loose_visits <= k,
+                    "seed {seed}, query {q}: {} loose visits",
+                    lazy.loose_visits
+                );
                 assert!(
                     v.visits.windows(2).all(|w| w[0] <= w[1]),
                     "seed {seed}, query {q}: visits out of order"
@@ -455,6 +470,86 @@ fn leaf_runs_stay_exact_with_and_without_room() {
             }
         }
     }
+    assert!(raised > 0, "no run was raised");
+}
+
+/// k nearest through a batching visitor whose point bounds are half the
+/// distance (loose, still lower bounds) until it holds `k` points, and
+/// the distance itself from then on: the search must have the runs of
+/// leaves bounded before that raised ([`search::Visitor::raise_bounds`])
+/// before it visits their points.
+struct LazyKnn<'a> {
+    inner: BatchedKnn<'a>,
+    /// Points visited with a bound that is not the distance.
+    loose_visits: usize,
+    /// Bounds raised.
+    raised: usize,
+}
+
+impl search::Visitor<[f32; 3]> for LazyKnn<'_> {
+    fn box_bound(&mut self, lo: &[f32; 3], hi: &[f32; 3], key_lo: f32) -> f32 {
+        self.inner.box_bound(lo, hi, key_lo)
+    }
+
+    fn point_bound(&mut self, id: u32) -> Option<f32> {
+        let d = self.inner.point_bound(id)?;
+        Some(if self.bounds_final() { d } else { 0.5 * d })
+    }
+
+    fn batches_points(&self) -> bool {
+        true
+    }
+
+    fn bounds_final(&mut self) -> bool {
+        self.inner.best.len() == self.inner.k
+    }
+
+    fn raise_bounds(&mut self, ids: &[u32], bounds: &mut [f32]) {
+        for (&id, b) in ids.iter().zip(bounds) {
+            let d = self.inner.point_bound(id).unwrap();
+            assert_eq!(*b, 0.5 * d, "raised twice, or not bounded before");
+            *b = d;
+            self.raised += 1;
+        }
+    }
+
+    fn visit(&mut self, id: u32, bound: f32) {
+        let d = self.inner.point_bound(id).unwrap();
+        if bound != d {
+            assert_eq!(bound, 0.5 * d);
+            self.loose_visits += 1;
+        }
+        self.inner.visit(id, d);
+    }
+
+    fn bound(&mut self) -> f32 {
+        self.inner.bound()
+    }
+}
+
+/// The `k` nearest points to `target` through [`LazyKnn`]: the visitor
+/// after the search.
+fn lazy_knn<'a>(
+    index: &mut KdIndex<'_, [f32; 3]>,
+    points: &'a [Option<[f32; 3]>],
+    metric: Metric<[f32; 3]>,
+    target: [f32; 3],
+    k: usize,
+) -> LazyKnn<'a> {
+    let mut v = LazyKnn {
+        inner: BatchedKnn {
+            src: Src(points),
+            metric,
+            target,
+            k,
+            best: Vec::new(),
+            visits: Vec::new(),
+        },
+        loose_visits: 0,
+        raised: 0,
+    };
+    index.best_first(&mut v);
+    v
 }
 
 /// Contiguous copies of the leaf lists: after inserts, removes (ids

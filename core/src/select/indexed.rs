@@ -536,6 +536,27 @@ fn query_target<S: System>(
 
 /// Nodes of a leaf bounded together: as many as the search hands over at
 /// once (up to a whole leaf of [`PREPARED_BUCKET`] on a host).
+/// Each of `from`'s bound under `scorer`, raised to its tighter one
+/// ([`TransitionScorer::refine_bounds`]) exactly: the cheap bound (NaN as
+/// `−∞`), then the raise with no limit.
+#[inline]
+fn exact_raised_bounds<S: System, Sc: TransitionScorer<S>>(
+    scorer: &Sc,
+    system: &S,
+    from: &[S::State],
+    prepared: &[Prepared],
+    to: &PreparedState<S::State>,
+    out: &mut [f32],
+) {
+    scorer.lower_bounds_prepared(system, from, prepared, to, out, f32::INFINITY);
+    for b in out.iter_mut() {
+        if b.is_nan() {
+            *b = f32::NEG_INFINITY;
+        }
+    }
+    scorer.refine_bounds(system, from, prepared, to, out, f32::INFINITY);
+}
+
 const LEAF_BATCH: usize = crate::index::LEAF_CHUNK;
 
 /// The working arrays of a query: the candidates collected for the next
@@ -617,6 +638,15 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         }
     }
 
+    /// Whether a leaf's node bounds are raised to the scorer's tighter
+    /// bound when the leaf is opened once something has been scored: under
+    /// a rule that weighs cost, in an exact search, with a scorer that
+    /// refines (see [`Search::bound_leaf`]).
+    #[inline]
+    fn raises_at_leaf(&self) -> bool {
+        COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system)
+    }
+
     /// The prepared quantities of node `id` with state `x`: kept, computed,
     /// or (for a scorer that does not read them) zeros.
     #[inline]
@@ -637,8 +667,7 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
     /// the tree is read whatever `slab` says.
     fn bound_leaf(&mut self, ids: &[u32], slab: Option<usize>, out: &mut [Option<f32>]) {
         let slab = slab.filter(|_| !self.filter_active);
-        let refine =
-            COST && !LIMIT && self.query.rule.weighs_cost() && self.scorer.refines(self.system);
+        let refine = self.raises_at_leaf();
         let limit = if refine { self.bound() } else { f32::INFINITY };
         // Without cost in the rule a node's key is its bound, and the
         // search drops the nodes whose key exceeds the current bound
@@ -888,6 +917,60 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         true
     }
 
+    /// Under a rule that weighs cost, a leaf's node bounds are raised at
+    /// once only when something has been scored ([`Search::bound_leaf`]):
+    /// before that they are not final, and the search has a leaf bounded
+    /// then raised by [`Visitor::raise_bounds`] when it first pops one of
+    /// its nodes afterwards, so that the nodes the raised bound rules out
+    /// are never visited.
+    #[inline]
+    fn bounds_final(&mut self) -> bool {
+        !self.raises_at_leaf() || self.bound() < f32::INFINITY
+    }
+
+    /// The rule's value bounds of nodes `ids`, raised to the scorer's
+    /// tighter bound ([`TransitionScorer::refine_bounds`]): what
+    /// [`Search::bound_leaf`] gives them once something has been scored.
+    /// A node that is no longer in the tree keeps its bound.
+    fn raise_bounds(&mut self, ids: &[u32], bounds: &mut [f32]) {
+        for (chunk, outs) in ids.chunks(LEAF_BATCH).zip(bounds.chunks_mut(LEAF_BATCH)) {
+            for &id in chunk {
+                self.tree.prefetch(id as usize);
+            }
+            let scratch = &mut *self.scratch;
+            let mut k = 0;
+            for (i, &id) in chunk.iter().enumerate() {
+                let Some(node) = self.tree.slot(id as usize) else {
+                    continue;
+                };
+                let prepared = match self.cache.get(id as usize) {
+                    Some(p) => *p,
+                    None => self.system.prepare(&node.state),
+                };
+                scratch.leaf_states[k] = node.state;
+                scratch.leaf_prepared[k] = prepared;
+                scratch.leaf_costs[k] = node.cost;
+                scratch.leaf_slot[k] = i as u8;
+                k += 1;
+            }
+            exact_raised_bounds(
+                &*self.scorer,
+                self.system,
+                &scratch.leaf_states[..k],
+                &scratch.leaf_prepared[..k],
+                &self.target,
+                &mut scratch.leaf_bounds[..k],
+            );
+            for j in 0..k {
+                if let Some(o) = outs.get_mut(usize::from(scratch.leaf_slot[j])) {
+                    *o = self
+                        .choice
+                        .value_bound(scratch.leaf_bounds[j], scratch.leaf_costs[j]);
+                }
+            }
+        }
+    }
+
     /// The rule's value bound at the scorer's bound and the node's cost.
     #[inline]
     fn point_bound(&mut self, id: u32) -> Option<f32> {
@@ -959,31 +1042,28 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         let b = &mut *self.scratch;
         if refine {
             if COST {
-                self.scorer.lower_bounds_prepared(
+                // `limit` bounds the rule's value, not the bound: every
+                // raised bound exact.
+                exact_raised_bounds(
+                    &*self.scorer,
                     self.system,
                     &b.states[..n],
                     &b.prepared[..n],
                     &self.target,
                     &mut b.scores[..n],
-                    f32::INFINITY,
                 );
-                for s in &mut b.scores[..n] {
-                    if s.is_nan() {
-                        *s = f32::NEG_INFINITY;
-                    }
-                }
+            } else {
+                // The slots are compared with `limit` as they are, so a
+                // raised bound above it need not be exact.
+                self.scorer.refine_bounds(
+                    self.system,
+                    &b.states[..n],
+                    &b.prepared[..n],
+                    &self.target,
+                    &mut b.scores[..n],
+                    limit,
+                );
             }
-            // Without cost in the rule the slots are compared with `limit`
-            // as they are, so a raised bound above it need not be exact;
-            // with cost, `limit` bounds the rule's value, not the bound.
-            self.scorer.refine_bounds(
-                self.system,
-                &b.states[..n],
-                &b.prepared[..n],
-                &self.target,
-                &mut b.scores[..n],
-                if COST { f32::INFINITY } else { limit },
-            );
             let mut m = 0;
             for i in 0..n {
                 let v = if COST {
