@@ -26,6 +26,13 @@ const RUN: u32 = 1 << 30;
 /// [`Visitor::bounds_final`]); unmarked headers have key 0.
 const TO_RAISE: f32 = 1.0;
 
+/// Whether the search raises runs whose bounds were not final (see
+/// [`Visitor::bounds_final`]). Not on a microcontroller (no operating
+/// system): there the learned AO-RRT run of the firmware took 0.004 %
+/// more instructions with it, the same tree, and the images 8–9 KB more
+/// flash.
+const RAISES_RUNS: bool = cfg!(not(target_os = "none"));
+
 /// The least room beyond the node pool (queue slots) with which the search
 /// keeps a batching visitor's points as runs: four full leaf chunks and
 /// their headers.
@@ -138,6 +145,8 @@ pub trait Visitor<X> {
     /// `true`, it drops the run's points whose bound exceeds
     /// [`Visitor::bound`] and has the others raised at once by
     /// [`Visitor::raise_bounds`]. The default is `true` (nothing to raise).
+    /// On a microcontroller (no operating system) the search raises
+    /// nothing: bounds that are not final are visited as they are.
     fn bounds_final(&mut self) -> bool {
         true
     }
@@ -420,7 +429,7 @@ impl<X: Vector> KdIndex<'_, X> {
             }
             if use_runs && item & RUN != 0 {
                 let offset = item & !RUN;
-                if runs.to_raise(offset) && visitor.bounds_final() {
+                if RAISES_RUNS && runs.to_raise(offset) && visitor.bounds_final() {
                     // Raised once, then back in the queue at its new
                     // smallest bound (never below the one it was popped at).
                     if let Some(key) = runs.raise(offset, bound, visitor) {
@@ -485,7 +494,7 @@ impl<X: Vector> KdIndex<'_, X> {
                 let mut filled_all = true;
                 // Asked before the leaf's points are bounded: a visit
                 // among them (no room in the run storage) can flush.
-                let to_raise = use_runs && !visitor.bounds_final();
+                let to_raise = RAISES_RUNS && use_runs && !visitor.bounds_final();
                 loop {
                     let mut k = 0;
                     if let Some(copy) = copy {
