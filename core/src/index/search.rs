@@ -8,6 +8,11 @@
 //! [`Visitor::flush`] before concluding, since a flush can tighten the
 //! bound. With bounds that never exceed the true values, every point whose
 //! true value is within the final bound is visited: the search is exact.
+//! A visitor whose point bounds tighten once it has found something says
+//! so ([`Visitor::bounds_final`]); the search then has the points of the
+//! leaves it bounded before raised ([`Visitor::raise_bounds`]) when it
+//! next reaches them, so that it never visits a point the raised bound
+//! rules out (where it keeps the leaves' points as runs, on hosts).
 
 use super::heap::{HeapItem, MinHeap};
 use super::kd::{KdIndex, KdNode};
@@ -431,7 +436,7 @@ impl<X: Vector> KdIndex<'_, X> {
                 let offset = item & !RUN;
                 if RAISES_RUNS && runs.to_raise(offset) && visitor.bounds_final() {
                     // Raised once, then back in the queue at its new
-                    // smallest bound (never below the one it was popped at).
+                    // smallest bound.
                     if let Some(key) = runs.raise(offset, bound, visitor) {
                         let again = HeapItem::new(key, item);
                         if heap.peek().is_none_or(|t| key <= t.key())

@@ -33,6 +33,14 @@
 //!    cells and most nodes, the tight one only the few about to be scored;
 //! 3. stop as soon as the next lower bound exceeds [`Choice::prune_bound`].
 //!
+//! Under a rule that weighs cost (the anytime phases of AO-RRT and
+//! Anytime-RRT) the candidates' values are close together and most of an
+//! opened leaf is admitted, so once something has been scored a leaf's
+//! nodes are raised to the tighter bound when it is opened, and the leaves
+//! opened before that are raised together when the search first reaches
+//! them afterwards ([`Visitor::bounds_final`]): a node the tighter bound
+//! rules out is then never visited.
+//!
 //! The nodes' [`Prepared`] quantities are computed when they are inserted
 //! (with [`IndexedSelector::with_prepared`]) and the target's once per
 //! query, so that bounding and scoring a node evaluates no transcendental.
@@ -534,11 +542,9 @@ fn query_target<S: System>(
     }
 }
 
-/// Nodes of a leaf bounded together: as many as the search hands over at
-/// once (up to a whole leaf of [`PREPARED_BUCKET`] on a host).
-/// Each of `from`'s bound under `scorer`, raised to its tighter one
-/// ([`TransitionScorer::refine_bounds`]) exactly: the cheap bound (NaN as
-/// `−∞`), then the raise with no limit.
+/// The bound under `scorer` of each of `from`, raised exactly to its
+/// tighter one ([`TransitionScorer::refine_bounds`]): the cheap bound
+/// (NaN as `−∞`), then the raise with no limit.
 #[inline]
 fn exact_raised_bounds<S: System, Sc: TransitionScorer<S>>(
     scorer: &Sc,
@@ -557,6 +563,8 @@ fn exact_raised_bounds<S: System, Sc: TransitionScorer<S>>(
     scorer.refine_bounds(system, from, prepared, to, out, f32::INFINITY);
 }
 
+/// Nodes of a leaf bounded together: as many as the search hands over at
+/// once (up to a whole leaf of [`PREPARED_BUCKET`] on a host).
 const LEAF_BATCH: usize = crate::index::LEAF_CHUNK;
 
 /// The working arrays of a query: the candidates collected for the next
