@@ -270,32 +270,31 @@ impl Runs<'_> {
         let start = offset as usize;
         let n = self.items.get(start)?.item() as usize;
         let points = self.items.get_mut(start + 1..start + 1 + n)?;
-        let mut m = 0;
-        for i in 0..n {
-            if points[i].key() <= bound {
-                points[m] = points[i];
-                m += 1;
-            }
-        }
+        // Up to a chunk of the points within `bound` at a time, raised
+        // and written back over the points already read.
         let mut kept = 0;
         let mut at = 0;
-        while at < m {
-            let k = (m - at).min(LEAF_CHUNK);
+        while at < n {
             let mut ids = [0u32; LEAF_CHUNK];
             let mut keys = [0.0f32; LEAF_CHUNK];
-            for (j, p) in points[at..at + k].iter().enumerate() {
-                ids[j] = p.item();
-                keys[j] = p.key();
+            let mut k = 0;
+            while at < n && k < LEAF_CHUNK {
+                let p = points[at];
+                if p.key() <= bound {
+                    ids[k] = p.item();
+                    keys[k] = p.key();
+                    k += 1;
+                }
+                at += 1;
             }
             visitor.raise_bounds(&ids[..k], &mut keys[..k]);
-            for j in 0..k {
-                let key = sane(keys[j]);
+            for (&id, &key) in ids[..k].iter().zip(&keys[..k]) {
+                let key = sane(key);
                 if key <= bound {
-                    points[kept] = HeapItem::new(key, ids[j]);
+                    points[kept] = HeapItem::new(key, id);
                     kept += 1;
                 }
             }
-            at += k;
         }
         *self.items.get_mut(start)? = HeapItem::new(0.0, kept as u32);
         min_last(self.items.get_mut(start + 1..start + 1 + kept)?)
@@ -434,33 +433,30 @@ impl<X: Vector> KdIndex<'_, X> {
             }
             if use_runs && item & RUN != 0 {
                 let offset = item & !RUN;
-                if RAISES_RUNS && runs.to_raise(offset) && visitor.bounds_final() {
-                    // Raised once, then back in the queue at its new
-                    // smallest bound.
-                    if let Some(key) = runs.raise(offset, bound, visitor) {
-                        let again = HeapItem::new(key, item);
-                        if heap.peek().is_none_or(|t| key <= t.key())
-                            || heap.push(key, item).is_err()
-                        {
-                            next = Some(again);
+                // A run marked to be raised is raised once and goes back
+                // in the queue at its new smallest bound; any other gives
+                // up its smallest point.
+                let (point, rest) =
+                    if RAISES_RUNS && runs.to_raise(offset) && visitor.bounds_final() {
+                        (None, runs.raise(offset, bound, visitor))
+                    } else {
+                        match runs.take(offset) {
+                            Some((point, rest)) => (Some(point), rest),
+                            None => continue,
                         }
-                    }
-                    continue;
-                }
-                let Some((point, rest)) = runs.take(offset) else {
-                    continue;
-                };
+                    };
                 if let Some(key) = rest {
-                    let again = HeapItem::new(key, item);
                     // Next without a trip through the queue when nothing
                     // queued is smaller (or, which cannot happen, the
                     // queue is full).
                     if heap.peek().is_none_or(|t| key <= t.key()) || heap.push(key, item).is_err() {
-                        next = Some(again);
+                        next = Some(HeapItem::new(key, item));
                     }
                 }
-                visitor.visit(point.item(), point.key());
-                visited += 1;
+                if let Some(point) = point {
+                    visitor.visit(point.item(), point.key());
+                    visited += 1;
+                }
                 continue;
             }
             let Some(node) = nodes.get(item as usize) else {

@@ -389,6 +389,26 @@ impl search::Visitor<[f32; 3]> for BatchedKnn<'_> {
     }
 }
 
+impl<'a> BatchedKnn<'a> {
+    /// A visitor for the `k` nearest of `points` to `target`, before the
+    /// search.
+    fn new(
+        points: &'a [Option<[f32; 3]>],
+        metric: Metric<[f32; 3]>,
+        target: [f32; 3],
+        k: usize,
+    ) -> Self {
+        BatchedKnn {
+            src: Src(points),
+            metric,
+            target,
+            k,
+            best: Vec::new(),
+            visits: Vec::new(),
+        }
+    }
+}
+
 /// The `k` nearest points to `target` through [`BatchedKnn`]: the
 /// visitor after the search.
 fn batched_knn<'a>(
@@ -398,14 +418,7 @@ fn batched_knn<'a>(
     target: [f32; 3],
     k: usize,
 ) -> BatchedKnn<'a> {
-    let mut v = BatchedKnn {
-        src: Src(points),
-        metric,
-        target,
-        k,
-        best: Vec::new(),
-        visits: Vec::new(),
-    };
+    let mut v = BatchedKnn::new(points, metric, target, k);
     index.best_first(&mut v);
     v
 }
@@ -537,14 +550,7 @@ fn lazy_knn<'a>(
     k: usize,
 ) -> LazyKnn<'a> {
     let mut v = LazyKnn {
-        inner: BatchedKnn {
-            src: Src(points),
-            metric,
-            target,
-            k,
-            best: Vec::new(),
-            visits: Vec::new(),
-        },
+        inner: BatchedKnn::new(points, metric, target, k),
         loose_visits: 0,
         raised: 0,
     };

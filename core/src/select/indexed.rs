@@ -945,22 +945,20 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
             for &id in chunk {
                 self.tree.prefetch(id as usize);
             }
-            let scratch = &mut *self.scratch;
             let mut k = 0;
             for (i, &id) in chunk.iter().enumerate() {
                 let Some(node) = self.tree.slot(id as usize) else {
                     continue;
                 };
-                let prepared = match self.cache.get(id as usize) {
-                    Some(p) => *p,
-                    None => self.system.prepare(&node.state),
-                };
+                let prepared = self.prepared_of(id, &node.state);
+                let scratch = &mut *self.scratch;
                 scratch.leaf_states[k] = node.state;
                 scratch.leaf_prepared[k] = prepared;
                 scratch.leaf_costs[k] = node.cost;
                 scratch.leaf_slot[k] = i as u8;
                 k += 1;
             }
+            let scratch = &mut *self.scratch;
             exact_raised_bounds(
                 &*self.scorer,
                 self.system,
