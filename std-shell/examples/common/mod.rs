@@ -36,6 +36,7 @@ pub fn shipped_scene(file: &str, turn_rate: Option<f64>) -> (String, Scene) {
 }
 
 /// What an example does with one scorer on one scene's problem.
+#[allow(dead_code)] // not every example visits every scorer
 pub trait ScorerVisitor {
     /// Called once per scorer of the scene (see [`with_scorers`]).
     fn visit<S: System>(
@@ -50,6 +51,7 @@ pub trait ScorerVisitor {
 /// Dubins cost and the embedded network for the car, the embedded network
 /// for the trailer and the pendulum; each named `"{name}, exact"` or
 /// `"{name}, learned"`.
+#[allow(dead_code)] // not every example visits every scorer
 pub fn with_scorers(name: &str, scene: &Scene, v: &mut impl ScorerVisitor) {
     match scene.problem().expect("a shipped scene's problem") {
         SceneProblem::Dubins(p) => {
