@@ -980,7 +980,11 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
 /// on the forest −6.5 % (20 × 3), AO-RRT on the open scene over 40 000
 /// iterations −5.4 % and −4.9 % (3 seeds); the trailer's RRT and AO-RRT
 /// −0.6 % to +0.8 % (40 × 3, noise). Pairs only for rests of 25–31 (17–24
-/// on sixteen lanes and eight) were 1–3 % slower on the car.
+/// on sixteen lanes and eight) were 1–3 % slower on the car; sixteen
+/// lanes for rests of one to eight too (the eight-lane path's selects are
+/// `vblendvps`, the hottest instructions of `perf annotate` here) changed
+/// learned RRT by −0.3 % on the maze and −1.8 % on the pocket (20 seeds ×
+/// 2, both orders, the same trees): noise, so eight lanes stay.
 ///
 /// # Safety
 /// The CPU supports AVX-512F (and AVX2, which it implies).
