@@ -1,6 +1,6 @@
 //! How much a cell bound through *pivots* would spare of the leaves an
 //! exact search opens in vain: `cargo run --release -p l4kde --example
-//! pivot_gap` (about 2 min; results in
+//! pivot_gap` (a few seconds; results in
 //! `std-shell/bench/results/pivot_gap.md`).
 //!
 //! The Dubins time `d` obeys the triangle inequality, so for any pose `c`

@@ -984,7 +984,8 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
 /// lanes for rests of one to eight too (the eight-lane path's selects are
 /// `vblendvps`, the hottest instructions of `perf annotate` here) changed
 /// learned RRT by −0.3 % on the maze and −1.8 % on the pocket (20 seeds ×
-/// 2, both orders, the same trees): noise, so eight lanes stay.
+/// 2, the mean of both orders, the same trees): noise, so eight lanes
+/// stay.
 ///
 /// # Safety
 /// The CPU supports AVX-512F (and AVX2, which it implies).
