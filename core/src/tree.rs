@@ -312,6 +312,12 @@ impl<'s, X: Vector, U: Vector> Tree<'s, X, U> {
         self.inactive == 0
     }
 
+    /// Number of live nodes marked inactive.
+    #[inline]
+    pub fn inactive_len(&self) -> usize {
+        self.inactive as usize
+    }
+
     /// Removes a leaf and returns its slot to the free list; returns the
     /// parent (whose child count dropped by one).
     pub fn remove_leaf(&mut self, id: NodeId) -> Result<Option<NodeId>, TreeError> {

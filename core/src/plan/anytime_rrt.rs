@@ -31,7 +31,11 @@
 //! simply clear the arena. It keeps the root → goal path and removes
 //! everything else (through the free list); the kept path nodes are marked
 //! *inactive* and every query asks for active nodes only, so the new search
-//! starts from the root alone, exactly as a fresh tree would. The previous
+//! starts from the root alone, exactly as a fresh tree would. The selector
+//! is told of every node marked inactive or active again
+//! ([`NodeSelector::deactivated`], [`NodeSelector::reactivated`]), so an
+//! indexed one leaves the kept path out of its index and its searches read
+//! no flags. The previous
 //! path is dropped at the next reset.
 //!
 //! ## Deviation: the distance-weight floor
@@ -115,19 +119,25 @@ fn reset_keeping_path<S: System, Sel: NodeSelector<S>>(
     old: Option<NodeId>,
     goal: Option<NodeId>,
 ) {
-    let mark = |tree: &mut TreeOf<'_, S>, from: Option<NodeId>, active: bool| {
-        let mut next = from;
-        while let Some(id) = next {
-            next = tree.get(id).and_then(|n| n.parent());
-            if id != root {
-                let _ = tree.set_active(id, active);
+    let mark =
+        |tree: &mut TreeOf<'_, S>, selector: &mut Sel, from: Option<NodeId>, active: bool| {
+            let mut next = from;
+            while let Some(id) = next {
+                next = tree.get(id).and_then(|n| n.parent());
+                if id != root && tree.get(id).is_some_and(|n| n.is_active() != active) {
+                    let _ = tree.set_active(id, active);
+                    if active {
+                        selector.reactivated(system, tree, id);
+                    } else {
+                        selector.deactivated(system, tree, id);
+                    }
+                }
             }
-        }
-    };
+        };
     if old != goal {
-        mark(tree, old, true);
+        mark(tree, selector, old, true);
     }
-    mark(tree, goal, false);
+    mark(tree, selector, goal, false);
     remove_where(system, tree, selector, |id, n| id != root && n.is_active());
 }
 

@@ -23,6 +23,11 @@
 //! best (the report names it); when a better solution replaces it, it is
 //! pruned like any other dominated leaf.
 //!
+//! Selection asks for active nodes only, and the selector is told of each
+//! node marked inactive ([`NodeSelector::deactivated`]): an indexed one
+//! leaves it out of its index, so its searches neither visit inactive
+//! nodes nor read the flags of the rest.
+//!
 //! Both bugs of the reference implementations are avoided: pruning runs
 //! (OMPL's loop has been dead since 2018 because its `inactive_` flag is
 //! tested before anything sets it), and a sample is compared against the
@@ -625,7 +630,9 @@ impl<X: Vector> Engine<'_, '_, X> {
         };
         self.witnesses.set_representative(w, id);
         if let Some(peer) = peer {
-            let _ = tree.set_active(peer, false);
+            if tree.set_active(peer, false).is_ok() {
+                selector.deactivated(sys, tree, peer);
+            }
             self.prune_up(sys, tree, selector, peer);
         }
         if problem.in_goal(&ext.state) && cost < best {

@@ -180,6 +180,10 @@ pub struct IndexedSelector<'s, X, Sc> {
     /// Queries answered by a full scan because the index was out of step
     /// with the tree.
     pub fallbacks: u64,
+    /// Live tree nodes left out of the index because they were marked
+    /// inactive ([`NodeSelector::deactivated`]): queries for active nodes
+    /// only need not filter them, nor read their flags.
+    dropped: u32,
     /// Exact or approximate search ([`IndexedSelector::approximate`]).
     approximation: Approximation,
 }
@@ -239,6 +243,7 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             scored: 0,
             queries: 0,
             fallbacks: 0,
+            dropped: 0,
             approximation: Approximation::Exact,
         })
     }
@@ -345,6 +350,7 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
 
     fn clear(&mut self) {
         self.index.clear();
+        self.dropped = 0;
     }
 
     /// Fails when the id is beyond the index's `links` or the node's state
@@ -365,7 +371,34 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
     }
 
     fn removed(&mut self, _system: &S, tree: &TreeOf<'_, S>, id: NodeId) {
-        self.index.remove(tree, id.0);
+        let indexed = self.index.remove(tree, id.0);
+        if !indexed && tree.get(id).is_some_and(|n| !n.is_active()) {
+            // One of the inactive nodes left out of the index.
+            self.dropped = self.dropped.saturating_sub(1);
+        }
+    }
+
+    /// Takes the node out of the index: the queries that can then be
+    /// answered from the index alone ask for active nodes only, and the
+    /// others are answered by a full scan (see [`NodeSelector::select`]).
+    /// Searches for active nodes then read no flags while every node left
+    /// in the index is active, and bound leaves from their kept copies.
+    fn deactivated(&mut self, _system: &S, tree: &TreeOf<'_, S>, id: NodeId) {
+        if tree.get(id).is_some_and(|n| !n.is_active()) && self.index.remove(tree, id.0) {
+            self.dropped = self.dropped.saturating_add(1);
+        }
+    }
+
+    /// Puts the node back into the index (its prepared quantities were
+    /// kept).
+    fn reactivated(&mut self, _system: &S, tree: &TreeOf<'_, S>, id: NodeId) {
+        if self.dropped > 0
+            && tree.get(id).is_some_and(|n| n.is_active())
+            && !self.index.contains(id.0)
+            && self.index.insert(tree, id.0).is_ok()
+        {
+            self.dropped -= 1;
+        }
     }
 
     /// Splits the index on cost-to-come with this weight from now on
@@ -386,7 +419,9 @@ impl<S: System, Sc: TransitionScorer<S>> NodeSelector<S> for IndexedSelector<'_,
         query: &Query<'_, S::State>,
     ) -> Option<NodeId> {
         self.queries += 1;
-        if self.index.len() != tree.len() {
+        if self.index.len() + self.dropped as usize != tree.len()
+            || (self.dropped > 0 && !query.active_only)
+        {
             self.fallbacks += 1;
             let (id, scored) = scan(&mut self.scorer, system, tree, query);
             self.scored += scored as u64;
@@ -516,7 +551,9 @@ impl<'s, X: Vector, Sc> IndexedSelector<'s, X, Sc> {
             max_scored,
             stop_factor,
             leaf_data: &mut self.leaf_data,
-            filter_active: PREP && query.active_only && !tree.all_active(),
+            // Inactive nodes left in the index are filtered out by
+            // their flags; those left out of it need nothing.
+            filter_active: PREP && query.active_only && tree.inactive_len() > self.dropped as usize,
             scratch: &mut self.scratch,
         };
         self.index.best_first(&mut v);
@@ -625,8 +662,10 @@ struct Search<'a, 't, 'd, S: System, Sc, const PREP: bool, const COST: bool, con
     stop_factor: f32,
     /// The nodes' bound inputs per leaf-list slot (see [`LeafDataStorage`]).
     leaf_data: &'a mut LeafData<'d, S::State>,
-    /// Whether the query's active-only filter can drop a node (the tree
-    /// has inactive nodes): only then is each node's flag read.
+    /// Whether the query's active-only filter can drop a node (the index
+    /// holds inactive nodes: the tree marked some without telling the
+    /// selector, [`NodeSelector::deactivated`]): only then is each node's
+    /// flag read.
     filter_active: bool,
     scratch: &'a mut Scratch<S::State>,
 }
@@ -901,10 +940,12 @@ impl<S: System, Sc: TransitionScorer<S>, const PREP: bool, const COST: bool, con
         filled: bool,
         out: &mut [Option<f32>],
     ) -> bool {
-        // Under an active-only filter that can drop nodes (SST, or
-        // Anytime-RRT after a reset) each node's tree slot is read for its
-        // flag anyway, and reading the slots too costs less than filling
-        // them (the forest's learned SST: 1–3 % more wall time with them).
+        // Under an active-only filter that can drop nodes (inactive nodes
+        // in the index; the planners tell the selector, which leaves them
+        // out) each node's tree slot is read for its flag anyway, and
+        // reading the slots too costs less than filling them (the forest's
+        // learned SST, when its inactive nodes stayed in the index: 1–3 %
+        // more wall time with them).
         if self.filter_active || !self.leaf_data.covers(slot, ids.len()) {
             self.bound_leaf(ids, None, out);
             return false;
@@ -1490,6 +1531,26 @@ mod tests {
         }
     }
 
+    /// An exact selector over buckets of 4 with leaf lists and leaf data,
+    /// kept in step with `tree` through the hooks, and the tree's root
+    /// (planted and inserted).
+    fn hooked_selector<'s>(
+        p: &Problem<'_, DubinsCar>,
+        tree: &mut Tree<'_, X, [f32; 2]>,
+        st: &'s mut Storage,
+        lists: &'s mut Lists,
+        data: &'s mut Data,
+    ) -> (IndexedSelector<'s, X, ExactDubinsScorer>, NodeId) {
+        let mut sel =
+            IndexedSelector::with_bucket(p.system(), ExactDubinsScorer::default(), st.get(), 4)
+                .unwrap();
+        sel.index_mut().keep_leaf_lists(lists.get());
+        sel.keep_leaf_data(data.get()).unwrap();
+        let root = tree.add_root(*p.start()).unwrap();
+        sel.inserted(p.system(), tree, root).unwrap();
+        (sel, root)
+    }
+
     #[test]
     fn hooks_keep_the_index_in_step_through_removals_and_id_reuse() {
         let p = problem();
@@ -1503,14 +1564,8 @@ mod tests {
         // leaf has not changed: a stale slot would give a wrong answer).
         let mut lists = Lists::new(900, 4, 64);
         let mut data = Data::new(64);
-        let mut sel =
-            IndexedSelector::with_bucket(p.system(), ExactDubinsScorer::default(), st.get(), 4)
-                .unwrap();
-        sel.index_mut().keep_leaf_lists(lists.get());
-        sel.keep_leaf_data(data.get()).unwrap();
+        let (mut sel, _) = hooked_selector(&p, &mut tree, &mut st, &mut lists, &mut data);
         let mut scorer = ExactDubinsScorer::default();
-        let root = tree.add_root(*p.start()).unwrap();
-        sel.inserted(p.system(), &tree, root).unwrap();
         let mut freed = vec![false; 900];
         let mut reused = 0;
         for step in 0..6000 {
@@ -1549,6 +1604,89 @@ mod tests {
         }
         assert_eq!(sel.fallbacks, 0);
         assert!(reused > 500, "ids were reused: {reused}");
+    }
+
+    #[test]
+    fn inactive_nodes_left_out_of_the_index_keep_answers_exact() {
+        let p = problem();
+        let mut rng = Rng::seed(21);
+        let mut slots = vec![DubinsNode::EMPTY; 900];
+        let mut tree = Tree::new(&mut slots);
+        let mut st = Storage::new(900, 4);
+        let mut lists = Lists::new(900, 4, 256);
+        let mut data = Data::new(256);
+        let (mut sel, root) = hooked_selector(&p, &mut tree, &mut st, &mut lists, &mut data);
+        let mut scorer = ExactDubinsScorer::default();
+        let pick =
+            |tree: &Tree<'_, X, [f32; 2]>, rng: &mut Rng, f: &dyn Fn(&DubinsNode) -> bool| {
+                let ids: Vec<NodeId> = tree
+                    .iter()
+                    .filter(|(id, n)| *id != root && f(n))
+                    .map(|(id, _)| id)
+                    .collect();
+                (!ids.is_empty()).then(|| ids[rng.below(ids.len() as u32) as usize])
+            };
+        let (mut whole_tree_queries, mut dropped_seen) = (0u64, 0u32);
+        for step in 0..5000 {
+            let r = rng.unit();
+            if r < 0.12 {
+                // Marked inactive, the selector told.
+                if let Some(id) = pick(&tree, &mut rng, &|n| n.is_active()) {
+                    tree.set_active(id, false).unwrap();
+                    sel.deactivated(p.system(), &tree, id);
+                }
+            } else if r < 0.16 {
+                if let Some(id) = pick(&tree, &mut rng, &|n| !n.is_active()) {
+                    tree.set_active(id, true).unwrap();
+                    sel.reactivated(p.system(), &tree, id);
+                }
+            } else if r < 0.36 {
+                // A leaf removed, active or not.
+                if let Some(id) = pick(&tree, &mut rng, &|n| n.children() == 0) {
+                    sel.removed(p.system(), &tree, id);
+                    tree.remove_leaf(id).unwrap();
+                }
+            } else if !tree.is_full() {
+                let target = p.sample_target(0.0, &mut rng);
+                let mut q = Query::nearest(&target);
+                if rng.chance(0.2) {
+                    // Over the whole tree: inactive nodes count too.
+                    if sel.dropped > 0 {
+                        whole_tree_queries += 1;
+                    }
+                    let got = sel.select(p.system(), &tree, &q);
+                    assert_eq!(
+                        got,
+                        scan(&mut scorer, p.system(), &tree, &q).0,
+                        "step {step}"
+                    );
+                }
+                q.active_only = true;
+                let Some(near) = sel.select(p.system(), &tree, &q) else {
+                    continue;
+                };
+                assert_eq!(
+                    Some(near),
+                    scan(&mut scorer, p.system(), &tree, &q).0,
+                    "step {step}"
+                );
+                let from = tree.get(near).unwrap().state;
+                if let Some(e) = p.extend_random(&from, &mut rng) {
+                    let id = tree
+                        .add_child(near, e.state, e.control, e.duration)
+                        .unwrap();
+                    sel.inserted(p.system(), &tree, id).unwrap();
+                }
+            }
+            // Every inactive node is out of the index, every active one in.
+            assert_eq!(sel.dropped as usize, tree.inactive_len(), "step {step}");
+            assert_eq!(sel.index().len(), tree.len() - tree.inactive_len());
+            dropped_seen = dropped_seen.max(sel.dropped);
+        }
+        assert!(dropped_seen > 20, "inactive nodes: {dropped_seen}");
+        assert!(whole_tree_queries > 100, "{whole_tree_queries}");
+        // Only the queries over the whole tree fell back to a scan.
+        assert_eq!(sel.fallbacks, whole_tree_queries);
     }
 
     /// An RRT tree of 1 500 nodes (full arena) for the approximate modes.

@@ -468,6 +468,19 @@ pub trait NodeSelector<S: System> {
     /// A node is about to be removed from `tree`.
     fn removed(&mut self, _system: &S, _tree: &TreeOf<'_, S>, _id: NodeId) {}
 
+    /// Node `id` of `tree` was just marked inactive, and stays in the tree
+    /// (SST's dominated nodes with children, Anytime-RRT's kept path). A
+    /// selector may stop looking at it for queries that ask for active
+    /// nodes only ([`Query::active_only`]), as long as it still answers
+    /// every other query over the whole tree. The default does nothing.
+    fn deactivated(&mut self, _system: &S, _tree: &TreeOf<'_, S>, _id: NodeId) {}
+
+    /// Node `id` of `tree` was just marked active again (the undoing of
+    /// [`NodeSelector::deactivated`]). A planner that tells a selector of
+    /// a deactivation must tell it of the reactivation too: a selector may
+    /// otherwise never look at that node again. The default does nothing.
+    fn reactivated(&mut self, _system: &S, _tree: &TreeOf<'_, S>, _id: NodeId) {}
+
     /// The planner's rule now adds the nodes' cost-to-come to the score
     /// with about this weight (AO-RRT after its first solution,
     /// Anytime-RRT as its cost weight grows); 0 when it no longer does. A

@@ -157,6 +157,16 @@ where
         self.shadow.removed(system, tree, id);
     }
 
+    fn deactivated(&mut self, system: &S, tree: &TreeOf<'_, S>, id: NodeId) {
+        self.reference.deactivated(system, tree, id);
+        self.shadow.deactivated(system, tree, id);
+    }
+
+    fn reactivated(&mut self, system: &S, tree: &TreeOf<'_, S>, id: NodeId) {
+        self.reference.reactivated(system, tree, id);
+        self.shadow.reactivated(system, tree, id);
+    }
+
     fn weigh_cost(&mut self, system: &S, tree: &TreeOf<'_, S>, weight: f32) {
         self.reference.weigh_cost(system, tree, weight);
         self.shadow.weigh_cost(system, tree, weight);

@@ -19,7 +19,11 @@
 //! slot is reused), so the data of a filled copy are those of its nodes.
 //! The active flag (SST, Anytime-RRT's kept path) can change, so queries
 //! under an active-only filter read the tree as without the data while
-//! the tree has inactive nodes ([`Tree::all_active`](crate::tree::Tree::all_active)).
+//! the index holds inactive nodes. It does not when the planner tells the
+//! selector which nodes it marks inactive
+//! ([`NodeSelector::deactivated`](crate::select::NodeSelector::deactivated)),
+//! as SST and Anytime-RRT do: the selector then leaves them out of the
+//! index, and every node it bounds is active.
 //!
 //! Measured on a 2-core AMD EPYC Zen 5 against reading the tree (the same
 //! trees, `scripts/ab-wall.sh`, both orders, 40 seeds × 3): learned RRT
