@@ -31,12 +31,11 @@
 //! simply clear the arena. It keeps the root → goal path and removes
 //! everything else (through the free list); the kept path nodes are marked
 //! *inactive* and every query asks for active nodes only, so the new search
-//! starts from the root alone, exactly as a fresh tree would. The selector
-//! is told of every node marked inactive or active again
-//! ([`NodeSelector::deactivated`], [`NodeSelector::reactivated`]), so an
-//! indexed one leaves the kept path out of its index and its searches read
-//! no flags. The previous
-//! path is dropped at the next reset.
+//! starts from the root alone, exactly as a fresh tree would. The previous
+//! path is dropped at the next reset. The selector is told of every node
+//! marked inactive or active again ([`NodeSelector::deactivated`],
+//! [`NodeSelector::reactivated`]), so an indexed one leaves the kept path
+//! out of its index and its searches read no flags.
 //!
 //! ## Deviation: the distance-weight floor
 //!
