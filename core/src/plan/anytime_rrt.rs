@@ -122,8 +122,9 @@ fn reset_keeping_path<S: System, Sel: NodeSelector<S>>(
         |tree: &mut TreeOf<'_, S>, selector: &mut Sel, from: Option<NodeId>, active: bool| {
             let mut next = from;
             while let Some(id) = next {
-                next = tree.get(id).and_then(|n| n.parent());
-                if id != root && tree.get(id).is_some_and(|n| n.is_active() != active) {
+                let Some(n) = tree.get(id) else { break };
+                next = n.parent();
+                if id != root && n.is_active() != active {
                     let _ = tree.set_active(id, active);
                     if active {
                         selector.reactivated(system, tree, id);

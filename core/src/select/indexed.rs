@@ -1551,6 +1551,24 @@ mod tests {
         (sel, root)
     }
 
+    /// A random extension of `near` added to `tree` and inserted into
+    /// `sel`; `None` if the extension failed.
+    fn grow_child(
+        p: &Problem<'_, DubinsCar>,
+        tree: &mut Tree<'_, X, [f32; 2]>,
+        sel: &mut IndexedSelector<'_, X, ExactDubinsScorer>,
+        near: NodeId,
+        rng: &mut Rng,
+    ) -> Option<NodeId> {
+        let from = tree.get(near)?.state;
+        let e = p.extend_random(&from, rng)?;
+        let id = tree
+            .add_child(near, e.state, e.control, e.duration)
+            .unwrap();
+        sel.inserted(p.system(), tree, id).unwrap();
+        Some(id)
+    }
+
     #[test]
     fn hooks_keep_the_index_in_step_through_removals_and_id_reuse() {
         let p = problem();
@@ -1589,12 +1607,7 @@ mod tests {
                     scan(&mut scorer, p.system(), &tree, &q).0,
                     "step {step}"
                 );
-                let from = tree.get(near).unwrap().state;
-                if let Some(e) = p.extend_random(&from, &mut rng) {
-                    let id = tree
-                        .add_child(near, e.state, e.control, e.duration)
-                        .unwrap();
-                    sel.inserted(p.system(), &tree, id).unwrap();
+                if let Some(id) = grow_child(&p, &mut tree, &mut sel, near, &mut rng) {
                     if freed[id.index()] {
                         reused += 1;
                     }
@@ -1670,13 +1683,7 @@ mod tests {
                     scan(&mut scorer, p.system(), &tree, &q).0,
                     "step {step}"
                 );
-                let from = tree.get(near).unwrap().state;
-                if let Some(e) = p.extend_random(&from, &mut rng) {
-                    let id = tree
-                        .add_child(near, e.state, e.control, e.duration)
-                        .unwrap();
-                    sel.inserted(p.system(), &tree, id).unwrap();
-                }
+                grow_child(&p, &mut tree, &mut sel, near, &mut rng);
             }
             // Every inactive node is out of the index, every active one in.
             assert_eq!(sel.dropped as usize, tree.inactive_len(), "step {step}");
