@@ -14,7 +14,10 @@ iterations and µs per iteration, the nodes scored per query, and the
 Euclidean median time over this one (> 1: faster). The runs of a seed
 follow each other, so load on the machine affects them alike.
 SELECTORS adds selectors that take no network, comma separated (for
-example SELECTORS=bound), run after the networks.
+example SELECTORS=bound), run after the networks; EXCESS_WEIGHTS adds
+the compiled-in network at each of these excess weights, comma separated
+(`--excess-weight W`, for example EXCESS_WEIGHTS=1,0.1), run before them.
+WEIGHTS may be empty ('') to compare the compiled-in network only.
 L4KDE names the binary (default target/release/l4kde); FIRST_SEED, the
 first seed (default 1: seeds FIRST_SEED..FIRST_SEED + SEEDS - 1), so that
 a network can be chosen on one set of seeds and reported on another.
@@ -41,7 +44,10 @@ selectors = [
     ("compiled-in", ["--selector", "learned"]),
 ] + [
     (os.path.basename(w), ["--selector", "learned", "--weights", w])
-    for w in weights.split(",")
+    for w in weights.split(",") if w
+] + [
+    (f"compiled-in, excess {w}", ["--selector", "learned", "--excess-weight", w])
+    for w in os.environ.get("EXCESS_WEIGHTS", "").split(",") if w
 ] + [
     (name, ["--selector", name])
     for name in os.environ.get("SELECTORS", "").split(",") if name

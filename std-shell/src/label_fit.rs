@@ -16,6 +16,12 @@
 //!   clamped to the bound as [`LearnedScorer`](l4kde_core::select::learned::LearnedScorer)
 //!   clamps it. The search scores every node whose bound lies below the
 //!   best prediction, so predictions far above the bounds score many nodes.
+//! * **the least-squares excess weight**: the `w ≥ 0` for which
+//!   `bound + w·max(prediction − bound, 0)` fits the labels best in squared
+//!   error (the scorer's excess weight,
+//!   [`LearnedScorer::set_excess_weight`](l4kde_core::select::learned::LearnedScorer::set_excess_weight)),
+//!   with the mean absolute error there. Far below 1, the network's
+//!   excess over the bound is mostly noise.
 //!
 //! Every figure is over all rows of the file, in file order, so the report
 //! is deterministic.
@@ -82,6 +88,49 @@ pub struct LabelFit {
     /// Rows whose label lies below the lower bound by more than 0.1 %
     /// (0 for correct labels and a correct bound).
     pub labels_below_bound: usize,
+    /// The excess weight that fits the labels best, `None` if the network
+    /// never predicts above the bound.
+    pub excess_weight_fit: Option<ExcessWeightFit>,
+}
+
+/// The least-squares excess weight (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ExcessWeightFit {
+    /// `w = Σ e·(label − bound) / Σ e²` over the rows, `e` the int8
+    /// prediction's excess over the bound, raised to 0 if negative.
+    pub weight: f64,
+    /// Mean absolute error of `bound + w·e` against the labels, s.
+    pub mae: f64,
+    /// The same with `w = 1` (the clamp), s.
+    pub mae_at_1: f64,
+    /// The same with `w = 0` (the bound alone), s.
+    pub mae_at_0: f64,
+}
+
+impl ExcessWeightFit {
+    /// The fit over rows of `(excess, label − bound)`; `None` if every
+    /// excess is 0 (or none is finite).
+    pub fn of(rows: &[(f64, f64)]) -> Option<ExcessWeightFit> {
+        let rows: Vec<(f64, f64)> = rows
+            .iter()
+            .copied()
+            .filter(|(e, y)| e.is_finite() && y.is_finite())
+            .collect();
+        let ee: f64 = rows.iter().map(|(e, _)| e * e).sum();
+        if rows.is_empty() || ee <= 0.0 {
+            return None;
+        }
+        let ey: f64 = rows.iter().map(|(e, y)| e * y).sum();
+        let weight = (ey / ee).max(0.0);
+        let mae =
+            |w: f64| rows.iter().map(|(e, y)| (w * e - y).abs()).sum::<f64>() / rows.len() as f64;
+        Some(ExcessWeightFit {
+            weight,
+            mae: mae(weight),
+            mae_at_1: mae(1.0),
+            mae_at_0: mae(0.0),
+        })
+    }
 }
 
 /// `l4kde evaluate --system SYSTEM --data DATA`: loads the network
@@ -164,6 +213,7 @@ pub fn label_fit<S: Labeled + System>(
     let w = S::columns().len();
     let mut int8 = Vec::with_capacity(rows.len());
     let (mut over_label, mut over_pred) = (Vec::new(), Vec::new());
+    let mut excess = Vec::with_capacity(rows.len());
     let mut below = 0;
     for (i, x) in rows.iter().enumerate() {
         let (sys, a, b) = S::from_row(&table.row(i)[..w])?;
@@ -171,6 +221,7 @@ pub fn label_fit<S: Labeled + System>(
         let p = mlp.predict(&feature_vec(x)).max(bound);
         int8.push(p);
         let label = truth[i];
+        excess.push((f64::from(p - bound), f64::from(label - bound)));
         if label < bound * 0.999 {
             below += 1;
         }
@@ -191,6 +242,7 @@ pub fn label_fit<S: Labeled + System>(
         label_over_bound: RatioStats::of(&over_label),
         prediction_over_bound: RatioStats::of(&over_pred),
         labels_below_bound: below,
+        excess_weight_fit: ExcessWeightFit::of(&excess),
     })
 }
 

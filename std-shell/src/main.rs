@@ -249,6 +249,12 @@ struct PlanArgs {
     /// picks the run's node and how much worse its pick is (the run is unchanged).
     #[arg(long, value_name = "MODE", value_parser = run::parse_approximation)]
     shadow: Option<Approximation>,
+    /// Learned selector only: score the lower bound plus W times the network's prediction
+    /// above it (0: the bound alone, 1: the prediction clamped to the bound) [default: the
+    /// system's value for its compiled-in network (the trailer 0.1, the others 1); 1 with
+    /// --weights].
+    #[arg(long, value_name = "W", allow_negative_numbers = true, value_parser = run::parse_excess_weight)]
+    excess_weight: Option<f32>,
     /// Seed of the random generator.
     #[arg(long, default_value_t = 7)]
     seed: u64,
@@ -313,6 +319,7 @@ fn plan(args: PlanArgs) -> Result<()> {
         record_ancestors: args.record_ancestors,
         approximation: args.approximate,
         shadow: args.shadow,
+        excess_weight: args.excess_weight,
     };
     for path in [&args.json, &args.svg, &args.png].into_iter().flatten() {
         create_parent(path)?;

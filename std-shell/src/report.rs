@@ -64,6 +64,10 @@ pub struct SelectionReport {
     /// compared on the run's queries.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub agreement: Option<AgreementReport>,
+    /// The learned selector's excess weight
+    /// (`LearnedScorer::set_excess_weight`); absent for the other selectors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excess_weight: Option<f32>,
 }
 
 /// How an approximate copy of the selector compared with the run's own on

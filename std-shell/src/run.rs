@@ -111,6 +111,28 @@ pub struct PlanOptions {
     /// query, and report how often it picks the run's node ([`Shadow`];
     /// the run itself is the unshadowed one's).
     pub shadow: Option<Approximation>,
+    /// The learned selector's excess weight
+    /// ([`LearnedScorer::set_excess_weight`]); `None`: the system's
+    /// [`ShellSystem::embedded_excess_weight`] with the compiled-in
+    /// network, 1 with a `--weights` file.
+    pub excess_weight: Option<f32>,
+}
+
+/// An excess weight ([`LearnedScorer::set_excess_weight`]) from its
+/// command-line spelling: a finite number at least 0.
+///
+/// ```
+/// use l4kde::run::parse_excess_weight;
+/// assert_eq!(parse_excess_weight("0.1"), Ok(0.1));
+/// assert!(parse_excess_weight("-1").is_err());
+/// assert!(parse_excess_weight("nan").is_err());
+/// ```
+pub fn parse_excess_weight(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(w) if w.is_finite() && w >= 0.0 => Ok(w),
+        Ok(w) => Err(format!("{w} is not a finite number at least 0")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
 }
 
 /// An approximation mode from its command-line spelling: `exact`,
@@ -174,6 +196,7 @@ impl Default for PlanOptions {
             record_ancestors: 0,
             approximation: Approximation::Exact,
             shadow: None,
+            excess_weight: None,
         }
     }
 }
@@ -271,6 +294,14 @@ pub trait ShellSystem: Planar + Featurize + Sized {
     /// The network compiled into the core for this system, or `None`.
     fn embedded_network() -> Option<Result<Mlp<'static>, WeightsError>>;
 
+    /// The excess weight that the learned selector uses with
+    /// [`ShellSystem::embedded_network`]
+    /// ([`LearnedScorer::set_excess_weight`]): 1 unless the system's
+    /// network was measured to plan better with less.
+    fn embedded_excess_weight() -> f32 {
+        1.0
+    }
+
     /// `true` when datasets have a row format for the system (then
     /// [`ShellSystem::record`] can write its transitions).
     const RECORDS: bool;
@@ -359,7 +390,7 @@ impl ShellSystem for DoublePendulum {
 /// A system with neither an exact scorer nor a dataset row format, and the
 /// given compiled-in network (an `Option`, see [`ShellSystem::embedded_network`]).
 macro_rules! plain_shell_system {
-    ($system:ty, $network:expr) => {
+    ($system:ty, $network:expr, $excess:expr) => {
         impl ShellSystem for $system {
             type Exact = EuclideanScorer;
 
@@ -369,6 +400,10 @@ macro_rules! plain_shell_system {
 
             fn embedded_network() -> Option<Result<Mlp<'static>, WeightsError>> {
                 $network
+            }
+
+            fn embedded_excess_weight() -> f32 {
+                $excess
             }
 
             const RECORDS: bool = false;
@@ -386,7 +421,16 @@ macro_rules! plain_shell_system {
 }
 
 // Trained on lattice-search labels over Ω (see `weights/README.md`).
-plain_shell_system!(Trailer, embedded!(trailer));
+plain_shell_system!(Trailer, embedded!(trailer), {
+    #[cfg(feature = "embedded-weights")]
+    {
+        l4kde_core::nn::embedded::TRAILER_EXCESS_WEIGHT
+    }
+    #[cfg(not(feature = "embedded-weights"))]
+    {
+        1.0
+    }
+});
 
 /// The wall-clock [`Monitor`]: stops at a time or iteration limit and
 /// records every improvement with its time.
@@ -473,6 +517,8 @@ struct Ctx<'a> {
     selector_origin: String,
     /// The planner's resolved parameters, filled by [`Ctx::planner_params`].
     planner_params: Map<String, Value>,
+    /// The learned selector's excess weight, once chosen.
+    excess_weight: Option<f32>,
 }
 
 /// A range check's failure: the parameter and what is wrong.
@@ -672,6 +718,11 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
             "--approximate and --shadow are for the learned, exact and bound selectors, but the selector is `{selector}` (from {selector_origin})"
         )));
     }
+    if options.excess_weight.is_some() && selector != "learned" {
+        return Err(RunError::Options(format!(
+            "--excess-weight is for the learned selector, but the selector is `{selector}` (from {selector_origin})"
+        )));
+    }
     if options.weights.is_some() && selector != "learned" {
         return Err(RunError::Options(format!(
             "--weights is for the learned selector, but the selector is `{selector}` (from {selector_origin})"
@@ -686,6 +737,7 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
         planner_origin,
         selector_origin,
         planner_params: Map::new(),
+        excess_weight: None,
     };
     match scene.problem()? {
         SceneProblem::Dubins(problem) => with_selector(&problem, &mut ctx),
@@ -921,9 +973,23 @@ fn with_selector<S: ShellSystem>(
                     }
                 },
             };
-            let scorer = LearnedScorer::new::<S>(mlp).map_err(|e| {
+            let mut scorer = LearnedScorer::new::<S>(mlp).map_err(|e| {
                 ctx.selector_error(format!("the network does not fit `{}`: {e}", S::NAME))
             })?;
+            let excess = ctx
+                .options
+                .excess_weight
+                .unwrap_or(match ctx.options.weights {
+                    Some(_) => 1.0,
+                    None => S::embedded_excess_weight(),
+                });
+            scorer
+                .set_excess_weight(excess)
+                .map_err(|e| RunError::Selector {
+                    origin: "--excess-weight".to_string(),
+                    message: e.to_string(),
+                })?;
+            ctx.excess_weight = Some(excess);
             match S::exact() {
                 Some(judge) => with_bounded(problem, scorer, judge, ctx),
                 None => {
@@ -1193,6 +1259,7 @@ fn execute<S: ShellSystem, P: Planner<S>, Sel: NodeSelector<S>>(
                     0.0
                 },
                 agreement: None,
+                excess_weight: ctx.excess_weight,
             }
         },
         path,

@@ -428,6 +428,18 @@ fn bad_options_are_refused() {
         ),
         (&["--param", "goal_bias=inf"], &["NaN and infinities"]),
         (&["--capacity", "50000001"], &["--capacity", "2..=50000000"]),
+        (
+            &["--selector", "learned", "--excess-weight", "-1"],
+            &["--excess-weight", "not a finite number at least 0"],
+        ),
+        (
+            &["--selector", "learned", "--excess-weight", "nan"],
+            &["--excess-weight", "not a finite number at least 0"],
+        ),
+        (
+            &["--excess-weight", "0.5"],
+            &["--excess-weight is for the learned selector", "euclidean"],
+        ),
     ];
     for (args, needles) in cases {
         let out = plan(&path, args);

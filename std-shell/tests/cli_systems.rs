@@ -289,8 +289,8 @@ fn learned_and_exact_selectors_plan_the_car() {
 
 #[test]
 fn learned_selector_plans_the_trailer_with_its_compiled_in_network() {
-    // Seed 10 solves at iteration 1 533 with the committed network (seeds
-    // 1, 2, 3, 4, 5, 7 and 8 within 4 000; 6 and 9 need more than 5 000).
+    // Seed 10 solves at iteration 462 with the committed network and its
+    // excess weight (seeds 1–9 within 3 300).
     let (json, r) = plan(
         "trailer_walls.toml",
         &[
@@ -308,6 +308,48 @@ fn learned_selector_plans_the_trailer_with_its_compiled_in_network() {
     assert!(r.solved, "rrt with learned on the trailer: {}", r.status);
     check_fields(&json, "rrt", "learned");
     replay_scene("trailer_walls.toml", &r);
+}
+
+#[test]
+fn the_trailer_network_scores_with_its_excess_weight() {
+    let args = [
+        "--planner",
+        "rrt",
+        "--selector",
+        "learned",
+        "--seed",
+        "3",
+        "--max-iterations",
+        "400",
+    ];
+    let excess = |json: &Value| {
+        json["selection"]["excess_weight"]
+            .as_f64()
+            .map(|w| w as f32)
+    };
+    let (json, default) = plan("trailer_walls.toml", &args);
+    assert_eq!(excess(&json), Some(0.1));
+    // The same network from its file scores with 1 unless told otherwise.
+    let file = committed_weights("trailer.l4w");
+    let mut with_file = args.to_vec();
+    with_file.extend_from_slice(&["--weights", file.to_str().unwrap()]);
+    let (json, full) = plan("trailer_walls.toml", &with_file);
+    assert_eq!(excess(&json), Some(1.0));
+    with_file.extend_from_slice(&["--excess-weight", "0.1"]);
+    let (_, weighted) = plan("trailer_walls.toml", &with_file);
+    assert_eq!(weighted.digest, default.digest);
+    assert_ne!(
+        full.digest, default.digest,
+        "the weight changes the choices"
+    );
+    // The car's network keeps the clamp; the other selectors report none.
+    let (json, _) = plan(
+        "dubins_forest.toml",
+        &["--selector", "learned", "--max-iterations", "50"],
+    );
+    assert_eq!(excess(&json), Some(1.0));
+    let (json, _) = plan("dubins_forest.toml", &["--max-iterations", "50"]);
+    assert_eq!(excess(&json), None);
 }
 
 #[test]

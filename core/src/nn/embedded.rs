@@ -100,6 +100,18 @@ pub fn trailer() -> Result<Mlp<'static>, WeightsError> {
     Mlp::parse(TRAILER_WEIGHTS, Trailer::NAME)
 }
 
+/// The excess weight to score [`trailer`]'s predictions with
+/// ([`LearnedScorer::set_excess_weight`](crate::select::learned::LearnedScorer::set_excess_weight)):
+/// the tractor's bound plus a tenth of what the network predicts above it.
+///
+/// Chosen by planning on `trailer_walls`, seeds 101–300 (Table 2 reports
+/// seeds 1–100), among 1, 0.3, 0.2, 0.1 and 0.05: with 0.1 the median
+/// time to a first solution against the Euclidean selector's went from
+/// 0.69× to 0.92× (RRT), 1.50× to 1.83× (AO-RRT), 1.48× to 1.88×
+/// (Anytime-RRT), 1.26× to 1.30× (SST\*), and from 1.46× to 1.41× (SST),
+/// with 30.0 → 5.7 nodes scored per RRT query (`weights/README.md`).
+pub const TRAILER_EXCESS_WEIGHT: f32 = 0.1;
+
 const PENDULUM_RAW: &[u8] = include_bytes!("../../../weights/pendulum.l4w");
 check_embedded!(PENDULUM_RAW, MAGIC, VERSION, "weights/pendulum.l4w");
 

@@ -1488,6 +1488,14 @@ mod tests {
                 let (n, ns) = check_equal(p, tree, learned.clone(), rng);
                 assert!(n * 2 < ns, "learned, batch {batch}: {n}/{ns}");
             }
+            // Excess weights below and above 1 keep every score at or
+            // above its bound: the search stays the scan.
+            for w in [0.0, 0.1, 2.5] {
+                learned.batch = 2;
+                learned.set_excess_weight(w).unwrap();
+                let (n, ns) = check_equal(p, tree, learned.clone(), rng);
+                assert!(n * 2 < ns, "learned, excess weight {w}: {n}/{ns}");
+            }
         }
     }
 

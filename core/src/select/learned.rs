@@ -19,6 +19,26 @@
 //! cell the bound is [`System::time_lower_bound_box`](crate::system::System::time_lower_bound_box),
 //! so whole cells are skipped unscored.
 //!
+//! ## The excess weight
+//!
+//! The score is the bound `b` plus a share `w` of what the network
+//! predicts above it: `b + w·max(p − b, 0)`
+//! ([`LearnedScorer::set_excess_weight`]). With `w = 1`, the default, that
+//! is the clamp `max(p, b)` bit for bit; with `w = 0`, the bound alone (the
+//! `bound` selector's choice). Any `w ≥ 0` keeps the score at or above the
+//! bound, so the bounded search stays exact for the weighted score.
+//!
+//! `w < 1` shrinks a noisy estimate of the excess toward the provable part.
+//! Where the bound is most of the cost and the network's error is of the
+//! order of the excess itself, the full excess ranks candidates by noise
+//! and makes the search score every node whose bound lies below the
+//! noisy best. The trailer is such a system: its pose labels lie a mean
+//! 4.1 % above the tractor's bound on held-out rows, its int8 network's
+//! predictions 11.6 %, with a mean absolute error (0.48 s) above the mean
+//! excess of the labels (0.35 s). Its compiled-in network is used with
+//! [`TRAILER_EXCESS_WEIGHT`](crate::nn::embedded::TRAILER_EXCESS_WEIGHT);
+//! the car and the pendulum keep 1.
+//!
 //! ## A first-layer cache?
 //!
 //! With [`FeatureKind::Raw`](crate::nn::features::FeatureKind::Raw) inputs
@@ -49,6 +69,25 @@ pub struct LearnedScorer<'w> {
     /// Candidates per batch in a bounded search
     /// ([`TransitionScorer::batch_hint`]; default [`LEARNED_BATCH`]).
     pub batch: usize,
+    /// The share of the prediction above the bound that the score counts
+    /// (see the module docs); 1 by default.
+    excess_weight: f32,
+}
+
+/// An excess weight ([`LearnedScorer::set_excess_weight`]) that is not a
+/// finite number at least 0: it would let a score fall below its lower
+/// bound (the bounded search would then miss candidates) or be NaN.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BadExcessWeight(pub f32);
+
+impl core::fmt::Display for BadExcessWeight {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "excess weight {} is not a finite number at least 0",
+            self.0
+        )
+    }
 }
 
 /// Default candidates per first batch of the learned scorer in a bounded
@@ -96,7 +135,24 @@ impl<'w> LearnedScorer<'w> {
             mlp,
             evaluations: 0,
             batch: LEARNED_BATCH,
+            excess_weight: 1.0,
         })
+    }
+
+    /// Scores `bound + w·max(prediction − bound, 0)` from now on (see the
+    /// module docs); refuses a `w` that is negative, infinite or NaN.
+    pub fn set_excess_weight(&mut self, w: f32) -> Result<(), BadExcessWeight> {
+        if w.is_finite() && w >= 0.0 {
+            self.excess_weight = w;
+            Ok(())
+        } else {
+            Err(BadExcessWeight(w))
+        }
+    }
+
+    /// The excess weight (see the module docs).
+    pub fn excess_weight(&self) -> f32 {
+        self.excess_weight
     }
 
     /// The network.
@@ -105,7 +161,8 @@ impl<'w> LearnedScorer<'w> {
     }
 
     /// The network's predictions for chunks of up to 16 candidates, each
-    /// clamped to its lower bound: computed for the chunk at once
+    /// combined with its lower bound by the excess weight (the module
+    /// docs; with 1, clamped to it): the bounds computed for the chunk at once
     /// ([`System::time_lower_bounds_prepared`](crate::system::System::time_lower_bounds_prepared)),
     /// or, with `GIVEN`, read from `out` on entry (see
     /// [`TransitionScorer::score_prepared_bounded`]).
@@ -144,10 +201,31 @@ impl<'w> LearnedScorer<'w> {
             } else {
                 os.fill(0.0);
             }
-            for (o, l) in os.iter_mut().zip(&lb) {
-                *o = o.max(*l);
+            let w = self.excess_weight;
+            if w == 1.0 {
+                for (o, l) in os.iter_mut().zip(&lb) {
+                    *o = o.max(*l);
+                }
+            } else {
+                for (o, l) in os.iter_mut().zip(&lb) {
+                    *o = weigh_excess(*o, *l, w);
+                }
             }
         }
+    }
+}
+
+/// `bound + w·max(prediction − bound, 0)`, or `max(prediction, bound)`
+/// where the excess is not finite (a bound of `−∞`, which the search
+/// passes for a NaN one, or of `+∞`): never below `bound` for `w ≥ 0`,
+/// since adding a number at least 0 cannot round below it.
+#[inline]
+fn weigh_excess(prediction: f32, bound: f32, w: f32) -> f32 {
+    let excess = (prediction - bound).max(0.0);
+    if excess.is_finite() {
+        bound + w * excess
+    } else {
+        prediction.max(bound)
     }
 }
 
@@ -159,7 +237,8 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
     super::prepared_time_scorer!(S);
 
     /// Features from the prepared quantities ([`Featurize::features_prepared`]),
-    /// the network on chunks of up to 16 candidates, each prediction clamped to
+    /// the network on chunks of up to 16 candidates, each prediction combined
+    /// by the excess weight with (by default: clamped to)
     /// [`System::time_lower_bound_prepared`](crate::system::System::time_lower_bound_prepared)
     /// (computed for the chunk at once, [`System::time_lower_bounds_prepared`](crate::system::System::time_lower_bounds_prepared)).
     fn score_prepared(
@@ -173,11 +252,11 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
         self.score_chunks::<S, false>(system, from, prepared, to, out);
     }
 
-    /// [`TransitionScorer::score_prepared`] with each prediction clamped
-    /// to the bound given in `scores` (the same bits: the bound of a
+    /// [`TransitionScorer::score_prepared`] with each prediction combined
+    /// with the bound given in `scores` (the same bits: the bound of a
     /// candidate is the one [`TransitionScorer::score_prepared`] computes,
     /// and a network's prediction is never NaN, so a NaN bound passed as
-    /// `−∞` clamps nothing either way).
+    /// `−∞` counts for nothing either way: the score is the prediction).
     fn score_prepared_bounded(
         &mut self,
         system: &S,
@@ -203,11 +282,13 @@ impl<S: Featurize> TransitionScorer<S> for LearnedScorer<'_> {
 
 #[cfg(all(test, feature = "embedded-weights"))]
 mod tests {
+    extern crate std;
     use super::*;
     use crate::rng::Rng;
     use crate::system::dubins::{DubinsCar, DubinsParams};
     use crate::system::System;
     use crate::world::World;
+    use std::string::ToString;
 
     #[test]
     fn scores_are_network_predictions_clamped_to_the_raised_lower_bound() {
@@ -255,5 +336,56 @@ mod tests {
         // the cheap bound (the raised one is within 10⁻⁵ of the exact cost,
         // which it undercuts about half the time).
         assert!(clamped < 37 / 2, "{clamped} predictions below the bound");
+
+        // An excess weight scores the bound plus that share of the
+        // prediction above it; 1 is the clamp bit for bit, 0 the bound.
+        for w in [0.0f32, 0.1, 0.5, 1.0, 3.0] {
+            sc.set_excess_weight(w).unwrap();
+            assert_eq!(sc.excess_weight(), w);
+            let mut weighted = [0.0f32; 37];
+            TransitionScorer::<DubinsCar>::score_batch(&mut sc, &car, &from, &to, &mut weighted);
+            let target = PreparedState::new(&car, &to);
+            for ((x, s), ws) in from.iter().zip(&out).zip(&weighted) {
+                let mut raised = [TransitionScorer::<DubinsCar>::lower_bound(
+                    &sc, &car, x, &to,
+                )];
+                TransitionScorer::<DubinsCar>::refine_bounds(
+                    &sc,
+                    &car,
+                    core::slice::from_ref(x),
+                    &[car.prepare(x)],
+                    &target,
+                    &mut raised,
+                    f32::INFINITY,
+                );
+                let b = raised[0];
+                let want = if w == 1.0 { *s } else { b + w * (s - b) };
+                assert_eq!(ws.to_bits(), want.to_bits(), "w = {w}");
+                assert!(*ws >= b);
+                if w == 0.0 {
+                    assert_eq!(ws.to_bits(), b.to_bits());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn excess_weights_that_could_undercut_the_bound_are_refused() {
+        let mlp = crate::nn::embedded::dubins().unwrap();
+        let mut sc = LearnedScorer::new::<DubinsCar>(mlp).unwrap();
+        for w in [-0.5, -f32::MIN_POSITIVE, f32::NAN, f32::INFINITY] {
+            let e = sc.set_excess_weight(w).unwrap_err();
+            assert!(e.to_string().contains("not a finite number at least 0"));
+            assert_eq!(sc.excess_weight(), 1.0, "a refused weight changes nothing");
+        }
+        assert!(sc.set_excess_weight(0.0).is_ok());
+    }
+
+    #[test]
+    fn a_bound_passed_as_minus_infinity_leaves_the_prediction() {
+        assert_eq!(weigh_excess(2.0, f32::NEG_INFINITY, 0.1), 2.0);
+        assert_eq!(weigh_excess(2.0, f32::INFINITY, 0.1), f32::INFINITY);
+        assert_eq!(weigh_excess(2.0, 3.0, 0.1), 3.0);
+        assert_eq!(weigh_excess(3.0, 2.0, 0.0), 2.0);
     }
 }
