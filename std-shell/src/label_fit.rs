@@ -16,12 +16,13 @@
 //!   clamped to the bound as [`LearnedScorer`](l4kde_core::select::learned::LearnedScorer)
 //!   clamps it. The search scores every node whose bound lies below the
 //!   best prediction, so predictions far above the bounds score many nodes.
-//! * **the least-squares excess weight**: the `w ≥ 0` for which
-//!   `bound + w·max(prediction − bound, 0)` fits the labels best in squared
-//!   error (the scorer's excess weight,
+//! * **the excess weights that fit best**: the `w ≥ 0` for which
+//!   `bound + w·max(prediction − bound, 0)` fits the labels best in
+//!   squared and in absolute error (the scorer's excess weight,
 //!   [`LearnedScorer::set_excess_weight`](l4kde_core::select::learned::LearnedScorer::set_excess_weight)),
-//!   with the mean absolute error there. Far below 1, the network's
-//!   excess over the bound is mostly noise.
+//!   with the mean absolute errors there, at 0 and at 1. They describe
+//!   the labels, not the planners, which choose the weight a network is
+//!   shipped with (`weights/README.md`).
 //!
 //! Every figure is over all rows of the file, in file order, so the report
 //! is deterministic.
@@ -93,13 +94,17 @@ pub struct LabelFit {
     pub excess_weight_fit: Option<ExcessWeightFit>,
 }
 
-/// The least-squares excess weight (see the module docs).
+/// The excess weights that fit the labels best (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ExcessWeightFit {
     /// `w = Σ e·(label − bound) / Σ e²` over the rows, `e` the int8
-    /// prediction's excess over the bound, raised to 0 if negative.
-    pub weight: f64,
-    /// Mean absolute error of `bound + w·e` against the labels, s.
+    /// prediction's excess over the bound, raised to 0 if negative: the
+    /// least squared error of `bound + w·e` against the labels.
+    pub least_squares: f64,
+    /// The `w ≥ 0` of the least mean absolute error (the median of
+    /// `(label − bound) / e` weighted by `e`, over the rows with `e > 0`).
+    pub least_absolute: f64,
+    /// Mean absolute error of `bound + w·e` at `least_absolute`, s.
     pub mae: f64,
     /// The same with `w = 1` (the clamp), s.
     pub mae_at_1: f64,
@@ -121,12 +126,31 @@ impl ExcessWeightFit {
             return None;
         }
         let ey: f64 = rows.iter().map(|(e, y)| e * y).sum();
-        let weight = (ey / ee).max(0.0);
+        // Σ |w·e − y| is piecewise linear in w with slope Σ e·sign(w − y/e)
+        // (rows with e = 0 do not depend on w): least where the e-weighted
+        // share of ratios below w reaches one half.
+        let mut ratios: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|(e, _)| *e > 0.0)
+            .map(|(e, y)| (y / e, *e))
+            .collect();
+        ratios.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let total: f64 = ratios.iter().map(|r| r.1).sum();
+        let mut seen = 0.0;
+        let mut least_absolute = 0.0;
+        for (ratio, e) in &ratios {
+            seen += e;
+            if seen >= total / 2.0 {
+                least_absolute = ratio.max(0.0);
+                break;
+            }
+        }
         let mae =
             |w: f64| rows.iter().map(|(e, y)| (w * e - y).abs()).sum::<f64>() / rows.len() as f64;
         Some(ExcessWeightFit {
-            weight,
-            mae: mae(weight),
+            least_squares: (ey / ee).max(0.0),
+            least_absolute,
+            mae: mae(least_absolute),
             mae_at_1: mae(1.0),
             mae_at_0: mae(0.0),
         })
