@@ -275,6 +275,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn excess_weight_fits_recover_a_proportional_excess_and_ignore_zero_excesses() {
+        // Labels a fifth of the way from the bound to the prediction.
+        let rows: Vec<(f64, f64)> = [0.5, 1.0, 2.0, 4.0].iter().map(|&e| (e, 0.2 * e)).collect();
+        let f = ExcessWeightFit::of(&rows).unwrap();
+        assert!((f.least_squares - 0.2).abs() < 1e-12, "{f:?}");
+        assert!((f.least_absolute - 0.2).abs() < 1e-12, "{f:?}");
+        assert!(f.mae < 1e-12 && f.mae_at_0 > f.mae && f.mae_at_1 > f.mae);
+        // One outlier moves the squared fit, not the absolute one.
+        let mut outlier = rows.clone();
+        outlier.push((1.0, 50.0));
+        let g = ExcessWeightFit::of(&outlier).unwrap();
+        assert!(g.least_squares > 1.0, "{g:?}");
+        assert!((g.least_absolute - 0.2).abs() < 1e-12, "{g:?}");
+        // Rows the network never predicts above the bound cannot fit a weight.
+        assert_eq!(ExcessWeightFit::of(&[(0.0, 1.0), (0.0, 0.0)]), None);
+        assert_eq!(ExcessWeightFit::of(&[(f64::NAN, 1.0)]), None);
+        // Labels below the bound give no negative weight.
+        let below = ExcessWeightFit::of(&[(1.0, -1.0), (2.0, -0.5)]).unwrap();
+        assert_eq!((below.least_squares, below.least_absolute), (0.0, 0.0));
+    }
+
+    #[test]
     fn ratio_stats_are_the_mean_median_and_p90_of_the_finite_values() {
         let v: Vec<f64> = (1..=11)
             .map(f64::from)
