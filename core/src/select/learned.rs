@@ -216,14 +216,15 @@ impl<'w> LearnedScorer<'w> {
 }
 
 /// `bound + w·max(prediction − bound, 0)`, or `max(prediction, bound)`
-/// where the excess is not finite (a bound of `−∞`, which the search
-/// passes for a NaN one, or of `+∞`): never below `bound` for `w ≥ 0`,
-/// since adding a number at least 0 cannot round below it.
+/// where that is not a finite sum (a bound of `−∞`, which the search
+/// passes for a NaN one, a NaN bound, which `max` ignores as the clamp
+/// does, or an infinite one): never below `bound` for `w ≥ 0`, since
+/// adding a number at least 0 cannot round below it.
 #[inline]
 fn weigh_excess(prediction: f32, bound: f32, w: f32) -> f32 {
-    let excess = (prediction - bound).max(0.0);
+    let excess = prediction - bound;
     if excess.is_finite() {
-        bound + w * excess
+        bound + w * excess.max(0.0)
     } else {
         prediction.max(bound)
     }
@@ -382,8 +383,9 @@ mod tests {
     }
 
     #[test]
-    fn a_bound_passed_as_minus_infinity_leaves_the_prediction() {
+    fn a_bound_that_is_not_finite_leaves_the_prediction() {
         assert_eq!(weigh_excess(2.0, f32::NEG_INFINITY, 0.1), 2.0);
+        assert_eq!(weigh_excess(2.0, f32::NAN, 0.1), 2.0);
         assert_eq!(weigh_excess(2.0, f32::INFINITY, 0.1), f32::INFINITY);
         assert_eq!(weigh_excess(2.0, 3.0, 0.1), 3.0);
         assert_eq!(weigh_excess(3.0, 2.0, 0.0), 2.0);
