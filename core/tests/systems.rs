@@ -1090,3 +1090,95 @@ fn car_bounds_are_below_every_planned_duration() {
         check_lower_bound(&car, &tree);
     }
 }
+
+/// The trailer's learned selector as shipped (its network, the excess
+/// weight of 0.1) and with the clamp: the bounded search over the index,
+/// with the nodes' prepared quantities kept, grows exactly the tree of a
+/// scan scoring every node, for RRT (nearest rule) and AO-RRT (the
+/// state-cost rule once solved).
+#[cfg(feature = "embedded-weights")]
+#[test]
+fn the_trailers_learned_search_grows_the_scans_tree_at_every_excess_weight() {
+    use l4kde_core::nn::embedded;
+    use l4kde_core::select::indexed::prepared_bucket;
+    use l4kde_core::select::learned::LearnedScorer;
+    use l4kde_core::select::ScanSelector;
+
+    let obs = trailer_scene();
+    let world = World::new([0.0; 2], [16.0; 2], &obs).unwrap();
+    let problem = Problem::new(
+        Trailer::default(),
+        world,
+        [2.5, 2.5, 0.0, 0.0],
+        PositionGoal::disc([3.0, 13.5], 1.0),
+        Trailer::default_propagation(),
+    )
+    .unwrap();
+    let cap = 1_500;
+    let bucket = prepared_bucket();
+    let scorer = |w: f32| {
+        let mut s = LearnedScorer::new::<Trailer>(embedded::trailer().unwrap()).unwrap();
+        s.set_excess_weight(w).unwrap();
+        s
+    };
+    for w in [embedded::TRAILER_EXCESS_WEIGHT, 1.0] {
+        for (planner, seed) in [("rrt", 1u64), ("rrt", 2), ("ao-rrt", 3)] {
+            let run = |indexed: bool| {
+                let mut slots = vec![Node::<[f32; 4], [f32; 2]>::EMPTY; cap];
+                let mut tree = Tree::new(&mut slots);
+                let mut rng = Rng::seed(seed);
+                let mut limit = IterationLimit(1_200);
+                let mut links = vec![Link::EMPTY; cap];
+                let mut nodes =
+                    vec![KdNode::EMPTY; IndexStorage::<[f32; 4]>::nodes_for(cap, bucket)];
+                let mut heap = vec![HeapItem::EMPTY; nodes.len() + 256];
+                let mut prepared = vec![[0.0f32; 4]; cap];
+                let report = if indexed {
+                    let storage = IndexStorage {
+                        links: &mut links,
+                        nodes: &mut nodes,
+                        heap: &mut heap,
+                    };
+                    let mut sel = IndexedSelector::with_prepared(
+                        problem.system(),
+                        scorer(w),
+                        storage,
+                        &mut prepared,
+                    )
+                    .unwrap();
+                    match planner {
+                        "rrt" => Rrt::default()
+                            .solve(&problem, &mut tree, &mut sel, &mut rng, &mut limit),
+                        _ => AoRrt::default()
+                            .solve(&problem, &mut tree, &mut sel, &mut rng, &mut limit),
+                    }
+                } else {
+                    let mut sel = ScanSelector::new(scorer(w));
+                    match planner {
+                        "rrt" => Rrt::default()
+                            .solve(&problem, &mut tree, &mut sel, &mut rng, &mut limit),
+                        _ => AoRrt::default()
+                            .solve(&problem, &mut tree, &mut sel, &mut rng, &mut limit),
+                    }
+                };
+                (
+                    tree_digest(&tree),
+                    report.iterations,
+                    tree.len(),
+                    report.solution.is_some(),
+                )
+            };
+            let (scan, indexed) = (run(false), run(true));
+            assert_eq!(indexed, scan, "{planner}, seed {seed}, excess weight {w}");
+            assert!(
+                scan.2 > 100,
+                "{planner}, seed {seed}: a tree of {} nodes",
+                scan.2
+            );
+            if planner == "ao-rrt" {
+                // Solved within the budget: the later queries weigh cost.
+                assert!(scan.3, "AO-RRT, seed {seed}, excess weight {w}: unsolved");
+            }
+        }
+    }
+}
