@@ -956,18 +956,24 @@ fn trailer_scene() -> [Obstacle; 2] {
     ]
 }
 
-#[test]
-fn rrt_drives_the_trailer_through_the_walls() {
-    let obs = trailer_scene();
-    let world = World::new([0.0; 2], [16.0; 2], &obs).unwrap();
-    let problem = Problem::new(
+/// The default trailer from the lower left to the upper left of
+/// [`trailer_scene`]'s walls.
+fn trailer_scene_problem(obs: &[Obstacle]) -> Problem<'_, Trailer> {
+    let world = World::new([0.0; 2], [16.0; 2], obs).unwrap();
+    Problem::new(
         Trailer::default(),
         world,
         [2.5, 2.5, 0.0, 0.0],
         PositionGoal::disc([3.0, 13.5], 1.0),
         Trailer::default_propagation(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn rrt_drives_the_trailer_through_the_walls() {
+    let obs = trailer_scene();
+    let problem = trailer_scene_problem(&obs);
     let solved = rrt_runs(&problem, 10, 10_000);
     println!(
         "trailer: {} / 10 solved, iterations {solved:?}",
@@ -1105,15 +1111,7 @@ fn the_trailers_learned_search_grows_the_scans_tree_at_every_excess_weight() {
     use l4kde_core::select::ScanSelector;
 
     let obs = trailer_scene();
-    let world = World::new([0.0; 2], [16.0; 2], &obs).unwrap();
-    let problem = Problem::new(
-        Trailer::default(),
-        world,
-        [2.5, 2.5, 0.0, 0.0],
-        PositionGoal::disc([3.0, 13.5], 1.0),
-        Trailer::default_propagation(),
-    )
-    .unwrap();
+    let problem = trailer_scene_problem(&obs);
     let cap = 1_500;
     let bucket = prepared_bucket();
     let scorer = |w: f32| {
