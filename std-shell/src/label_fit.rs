@@ -89,7 +89,7 @@ pub struct LabelFit {
     /// Rows whose label lies below the lower bound by more than 0.1 %
     /// (0 for correct labels and a correct bound).
     pub labels_below_bound: usize,
-    /// The excess weight that fits the labels best, `None` if the network
+    /// The excess weights that fit the labels best, `None` if the network
     /// never predicts above the bound.
     pub excess_weight_fit: Option<ExcessWeightFit>,
 }

@@ -310,7 +310,9 @@ mod tests {
         let mut out = [0.0f32; 37];
         TransitionScorer::<DubinsCar>::score_batch(&mut sc, &car, &from, &to, &mut out);
         let mut clamped = 0;
-        for (x, s) in from.iter().zip(&out) {
+        // Each candidate's raised bound, for the excess weights below.
+        let mut bounds = [0.0f32; 37];
+        for ((x, s), bound) in from.iter().zip(&out).zip(&mut bounds) {
             let mut f = [0.0; MAX_FEATURES];
             car.features(mlp.features(), x, &to, &mut f);
             let raw = mlp.predict(&f);
@@ -328,6 +330,7 @@ mod tests {
                 f32::INFINITY,
             );
             assert!(raised[0] >= lb);
+            *bound = raised[0];
             assert_eq!(s.to_bits(), raw.max(raised[0]).to_bits());
             assert!(*s >= raised[0]);
             clamped += usize::from(raw < lb);
@@ -345,21 +348,7 @@ mod tests {
             assert_eq!(sc.excess_weight(), w);
             let mut weighted = [0.0f32; 37];
             TransitionScorer::<DubinsCar>::score_batch(&mut sc, &car, &from, &to, &mut weighted);
-            let target = PreparedState::new(&car, &to);
-            for ((x, s), ws) in from.iter().zip(&out).zip(&weighted) {
-                let mut raised = [TransitionScorer::<DubinsCar>::lower_bound(
-                    &sc, &car, x, &to,
-                )];
-                TransitionScorer::<DubinsCar>::refine_bounds(
-                    &sc,
-                    &car,
-                    core::slice::from_ref(x),
-                    &[car.prepare(x)],
-                    &target,
-                    &mut raised,
-                    f32::INFINITY,
-                );
-                let b = raised[0];
+            for ((s, ws), &b) in out.iter().zip(&weighted).zip(&bounds) {
                 let want = if w == 1.0 { *s } else { b + w * (s - b) };
                 assert_eq!(ws.to_bits(), want.to_bits(), "w = {w}");
                 assert!(*ws >= b);
