@@ -55,7 +55,9 @@
 //! first-solution flag and the scene file's bytes). `--resume` refuses a
 //! file with a record of this bench made with other settings, or (with a
 //! shard) a run of another shard, naming its line: the records would
-//! otherwise mix limits, or a merge would find the run twice.
+//! otherwise mix limits, or a merge would find the run twice. A learned
+//! record also carries its network and excess weight, and `--resume`
+//! refuses one made with another than this build's ([`identity`]).
 //!
 //! # Timing
 //!
@@ -63,6 +65,7 @@
 //! times grow. For tables meant for comparison use `--jobs 1` on an idle
 //! machine, or iteration budgets.
 
+pub mod identity;
 pub mod matrix;
 pub mod merge;
 pub mod outputs;
@@ -317,6 +320,8 @@ fn record_of(result: PlanResult, job: &Job, v: &Variant) -> RunRecord {
         progress: result.progress,
         error,
         settings_digest: Some(v.settings.clone()),
+        network: result.selection.network,
+        excess_weight: result.selection.excess_weight.map(f64::from),
     }
 }
 
@@ -618,6 +623,11 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
                 describe(r)
             ));
         }
+        if *k == mine {
+            if let Some(why) = identity::against_build(r) {
+                return Some(why);
+            }
+        }
         (*k != mine).then(|| {
             format!(
                 "{} belongs to shard {}/{}, not to {shard}: resume a shard's folder with the --shard it was started with",
@@ -627,7 +637,14 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
             )
         })
     };
-    let (file, existing, warnings) = open_records(&path, options.resume, &planned, &refuse)?;
+    let (file, existing, mut warnings) = open_records(&path, options.resume, &planned, &refuse)?;
+    let unchecked = identity::unidentified(&existing);
+    if unchecked > 0 {
+        warnings.push(format!(
+            "{}: {unchecked} learned records carry no network and excess weight (written before records kept them), so they could not be checked against this build's learned selector",
+            path.display()
+        ));
+    }
     let done: BTreeSet<results::RunKey> = existing
         .iter()
         .filter(|r| r.is_run())

@@ -68,6 +68,11 @@ pub struct SelectionReport {
     /// (`LearnedScorer::set_excess_weight`); absent for the other selectors.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub excess_weight: Option<f32>,
+    /// The learned selector's network: its weights file's checksum
+    /// (FNV-1a 64, 16 hex digits, [`crate::run::network_id`]); absent for
+    /// the other selectors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<String>,
 }
 
 /// How an approximate copy of the selector compared with the run's own on

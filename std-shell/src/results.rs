@@ -113,6 +113,18 @@ pub struct RunRecord {
     /// `None` in records written before it existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings_digest: Option<String>,
+    /// The learned selector's network (its weights file's checksum, 16
+    /// hex digits, `run::network_id`); `None` for the other selectors and
+    /// in records written before it existed. Resuming and merging check
+    /// it against the network this build has for the system, so records
+    /// of another network are not mixed in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<String>,
+    /// The learned selector's excess weight
+    /// (`LearnedScorer::set_excess_weight`); `None` as for
+    /// [`RunRecord::network`], and checked with it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excess_weight: Option<f64>,
 }
 
 /// What identifies a run of a benchmark: planner, selector, scene, the

@@ -519,6 +519,8 @@ struct Ctx<'a> {
     planner_params: Map<String, Value>,
     /// The learned selector's excess weight, once chosen.
     excess_weight: Option<f32>,
+    /// The learned selector's network ([`network_id`]), once chosen.
+    network: Option<String>,
 }
 
 /// A range check's failure: the parameter and what is wrong.
@@ -677,6 +679,31 @@ fn check_ao_est(p: &AoEstParams) -> ParamCheck {
     check_fraction(p.rebuild_fraction, "rebuild_fraction")
 }
 
+/// What names a network in reports and bench records: its weights file's
+/// checksum ([`Mlp::checksum`], FNV-1a 64) as 16 hex digits. Two runs with
+/// the same id ran the same network, bit for bit.
+pub fn network_id(mlp: &Mlp<'_>) -> String {
+    format!("{:016x}", mlp.checksum())
+}
+
+/// The learned selector a run of `system` gets without `--weights` and
+/// `--excess-weight`: the [`network_id`] of the network compiled in for
+/// it and its excess weight ([`ShellSystem::embedded_excess_weight`]).
+/// `None` for a system this build has no usable network for, or an
+/// unknown one.
+pub fn default_learned(system: &str) -> Option<(String, f32)> {
+    fn of<S: ShellSystem>() -> Option<(String, f32)> {
+        let mlp = S::embedded_network()?.ok()?;
+        Some((network_id(&mlp), S::embedded_excess_weight()))
+    }
+    match system {
+        DubinsCar::NAME => of::<DubinsCar>(),
+        DoublePendulum::NAME => of::<DoublePendulum>(),
+        Trailer::NAME => of::<Trailer>(),
+        _ => None,
+    }
+}
+
 /// Plans `scene` as `options` say.
 pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunError> {
     let defaults = scene.planner();
@@ -738,6 +765,7 @@ pub fn plan(scene: &Scene, options: &PlanOptions) -> Result<PlanOutcome, RunErro
         selector_origin,
         planner_params: Map::new(),
         excess_weight: None,
+        network: None,
     };
     match scene.problem()? {
         SceneProblem::Dubins(problem) => with_selector(&problem, &mut ctx),
@@ -973,6 +1001,7 @@ fn with_selector<S: ShellSystem>(
                     }
                 },
             };
+            ctx.network = Some(network_id(&mlp));
             let mut scorer = LearnedScorer::new::<S>(mlp).map_err(|e| {
                 ctx.selector_error(format!("the network does not fit `{}`: {e}", S::NAME))
             })?;
@@ -1260,6 +1289,7 @@ fn execute<S: ShellSystem, P: Planner<S>, Sel: NodeSelector<S>>(
                 },
                 agreement: None,
                 excess_weight: ctx.excess_weight,
+                network: ctx.network.clone(),
             }
         },
         path,

@@ -497,6 +497,103 @@ fn wrong_merges_are_refused_with_the_file_and_the_line() {
     assert_eq!(std::fs::read_to_string(&shard1).unwrap(), first);
 }
 
+/// `text` with the first learned record's fields changed by `edit`;
+/// returns the new text and the record's line (from 1).
+fn edit_first_learned(
+    text: &str,
+    edit: impl Fn(&mut serde_json::Map<String, serde_json::Value>),
+) -> (String, usize) {
+    let mut at = None;
+    let mut out = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let mut r: serde_json::Value = serde_json::from_str(line).unwrap();
+        if at.is_none() && r["selector"] == "learned" {
+            edit(r.as_object_mut().unwrap());
+            at = Some(i + 1);
+            out.push_str(&format!("{r}\n"));
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    (out, at.expect("a learned record"))
+}
+
+#[test]
+fn learned_records_of_another_network_or_weight_are_refused_on_resume_and_merge() {
+    let dir = scratch("selector-identity");
+    let shards = run_shards(&dir, SMALL, 2);
+    let path = shards[0].join("runs.jsonl");
+    let made = std::fs::read_to_string(&path).unwrap();
+    // Every learned record names its network and weight; no other does.
+    for r in records(&shards[0]) {
+        let learned = r.selector == "learned";
+        assert_eq!(r.network.is_some(), learned, "{r:?}");
+        assert_eq!(r.excess_weight, learned.then_some(1.0), "{r:?}");
+    }
+    let resume = ["--shard", "1/2", "--out", s(&shards[0]), "--resume"];
+
+    // Another network, or another excess weight: refused, file unchanged.
+    for (field, value) in [
+        ("network", serde_json::json!("0123456789abcdef")),
+        ("excess_weight", serde_json::json!(0.25)),
+    ] {
+        let (edited, line) = edit_first_learned(&made, |r| {
+            r.insert(field.to_string(), value.clone());
+        });
+        std::fs::write(&path, &edited).unwrap();
+        let e = refused(SMALL, &resume);
+        assert!(
+            e.contains(&format!("runs.jsonl:{line}: cannot resume: the record of "))
+                && e.contains("was made with another learned selector (")
+                && e.contains("than this build's (network "),
+            "{field}: {e}"
+        );
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), edited);
+
+        // Merged with the other shard as made: refused too, naming both.
+        let first_line = records(&shards[1])
+            .iter()
+            .position(|r| r.selector == "learned")
+            .map(|i| i + 1);
+        let e = text(&merge(
+            SMALL,
+            &dir.join("merged"),
+            &[shards[1].clone(), shards[0].clone()],
+            &[],
+        ));
+        if let Some(first) = first_line {
+            assert!(
+                e.contains(&format!("runs.jsonl:{line}: the record of "))
+                    && e.contains(&format!(
+                        "than the record at {}:{first}",
+                        shards[1].join("runs.jsonl").display()
+                    ))
+                    && e.contains("the shards were made by different builds"),
+                "{field}: {e}"
+            );
+        }
+    }
+
+    // Records without the fields (older ones) resume, with a warning.
+    let (older, _) = edit_first_learned(&made, |r| {
+        r.remove("network");
+        r.remove("excess_weight");
+    });
+    std::fs::write(&path, &older).unwrap();
+    let out = ok(SMALL, &resume);
+    assert!(
+        out.contains("1 learned records carry no network and excess weight"),
+        "{out}"
+    );
+    // As made: resumes without a word about them, and merges.
+    std::fs::write(&path, &made).unwrap();
+    let out = ok(SMALL, &resume);
+    assert!(!out.contains("carry no network"), "{out}");
+    let merged = merge(SMALL, &dir.join("merged"), &shards, &[]);
+    assert!(merged.status.success(), "{}", text(&merged));
+}
+
 #[test]
 fn bad_shard_specs_are_refused_with_the_reason() {
     let out = scratch("bad-specs");

@@ -13,7 +13,9 @@
 //! * a record made with other run settings, or with none recorded
 //!   ([`RunRecord::settings_digest`]: another time limit, iteration
 //!   budget, capacity, first-solution flag or scene file);
-//! * a run recorded twice, in two folders or in one, naming both lines.
+//! * a run recorded twice, in two folders or in one, naming both lines;
+//! * two learned records of one system made with different networks or
+//!   excess weights ([`super::identity::Selectors`]), naming the first.
 //!
 //! It also refuses a merge that misses runs of the bench (a shard that
 //! failed or has not finished: resume it) unless told to accept one
@@ -133,6 +135,7 @@ pub fn merge(matrix: &Matrix, options: &MergeOptions) -> Result<MergeSummary> {
     // Where each run was found: its file and line.
     let mut found: Vec<Option<(String, usize)>> = vec![None; planned.len()];
     let mut merged: Vec<(RunRecord, String)> = Vec::new();
+    let mut selectors = super::identity::Selectors::default();
     for dir in &options.inputs {
         let path = dir.join(RUNS_FILE);
         if !path.is_file() {
@@ -171,6 +174,9 @@ pub fn merge(matrix: &Matrix, options: &MergeOptions) -> Result<MergeSummary> {
                     "{at}: {} is recorded twice: also at {file}:{line}; every run must be in one shard only (were the shards run with different N, or one folder resumed with another --shard?)",
                     super::describe(r)
                 );
+            }
+            if let Some(why) = selectors.check(r, &at) {
+                bail!("{at}: {why}");
             }
             found[i] = Some((name.clone(), l.line));
             merged.push((l.record, l.text));
