@@ -305,7 +305,9 @@ impl Packed for F32x4 {
 /// `F32x16` alone, 10.6–11.0 against 12.6–13.0 on leaves of 48 (a pair
 /// and one register). Four chains (`Twice<Twice<F32x16>>`) were no faster
 /// for that bound and slower for the six-word one (registers spill), and
-/// `Twice<F32x8>` for a group of 16 slower than one `F32x16`.
+/// `Twice<F32x8>` for a group of 16 slower than one `F32x16`. On CPUs
+/// with AVX2 but no AVX-512, `Twice<F32x8>` runs the groups of 16
+/// (`run_lanes_wide` in `system/dubins.rs`, which says what it measured).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Twice<V>(V, V);
@@ -413,7 +415,7 @@ pub(crate) fn wide_lanes() -> bool {
 /// selects take whole-lane masks).
 #[cfg(target_arch = "x86_64")]
 mod wide {
-    use super::{Lanes, Packed};
+    use super::{Lanes, Packed, Twice};
     use core::arch::x86_64::{
         __m256, _mm256_add_ps, _mm256_and_ps, _mm256_blendv_ps, _mm256_castsi256_ps, _mm256_cmp_ps,
         _mm256_div_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps,
@@ -429,6 +431,33 @@ mod wide {
     // SAFETY (every block below): only reached on CPUs with AVX (see the
     // type's docs).
     register_packed!(F32x8, 8, _mm256_loadu_ps, _mm256_storeu_ps);
+
+    // Two registers from and to one array of 16: elements 0–7 and 8–15.
+    impl Packed for Twice<F32x8> {
+        const WIDTH: usize = 16;
+        type Array = [f32; 16];
+        #[inline(always)]
+        fn array(v: f32) -> [f32; 16] {
+            [v; 16]
+        }
+        #[inline(always)]
+        fn load(a: &[f32; 16]) -> Self {
+            let p = a.as_ptr();
+            // In bounds: 8 elements from 0 and from 8 of 16.
+            unsafe { Twice(F32x8(_mm256_loadu_ps(p)), F32x8(_mm256_loadu_ps(p.add(8)))) }
+        }
+        #[inline(always)]
+        fn store(self) -> [f32; 16] {
+            let mut a = [0.0f32; 16];
+            let p = a.as_mut_ptr();
+            // In bounds: as in `load`.
+            unsafe {
+                _mm256_storeu_ps(p, (self.0).0);
+                _mm256_storeu_ps(p.add(8), (self.1).0);
+            }
+            a
+        }
+    }
 
     register_arithmetic!(
         F32x8,

@@ -956,7 +956,22 @@ fn run_lanes<B: PoseLanes>(b: &mut B) {
     b.run::<F32x4>(0, n);
 }
 
-/// [`run_lanes`] with eight lanes.
+/// [`run_lanes`] with eight lanes: groups of 16 poses on two registers of
+/// eight at once ([`Twice`](crate::lanes::Twice), two independent chains),
+/// a last group of 9–15 there too (padded), of at most eight on one
+/// register. On a Zen 3 EPYC (AVX2, no AVX-512), six interleaved runs of
+/// each build of `cargo bench -p l4kde --bench node_bounds`, medians, two
+/// rounds: the car's cheap bound 6–13 % and 5–17 % less per node on
+/// batches of 16 to 48 than eight lanes one group at a time, with the
+/// six-word bound 7–24 %, the trailer's −2 % to +8 % (one round); the
+/// batches of 8, the same code in both builds, moved by −6 % to +12 %,
+/// the machine's noise. In the same
+/// process (`scripts/ab-wall.sh`, both orders, the same trees) learned
+/// RRT on the maze at Ω = 0.5 −3.4 % and −0.4 % (10 seeds × 3, 15 000
+/// iterations), on the pocket −0.2 % and +1.0 % (40 × 3), on the trailer
+/// +2.9 % (20 × 2) and +0.7 % (40 × 3): within the machine's noise.
+/// (Not measured on a 128-bit FPU such as Zen 1, which splits each
+/// 256-bit operation in two.)
 ///
 /// # Safety
 /// The CPU supports AVX2.
@@ -966,7 +981,14 @@ unsafe fn run_lanes_wide<B: PoseLanes>(b: &mut B) {
     // A short last group goes through eight lanes too: with one-instruction
     // selects that is faster than four lanes even for one to four poses
     // (learned maze RRT: 3–6 % less wall time on Zen 1).
-    b.run::<crate::lanes::F32x8>(0, b.len());
+    let n = b.len();
+    let pairs = n - n % 16;
+    if n - pairs > 8 {
+        b.run::<crate::lanes::Twice<crate::lanes::F32x8>>(0, n);
+    } else {
+        b.run::<crate::lanes::Twice<crate::lanes::F32x8>>(0, pairs);
+        b.run::<crate::lanes::F32x8>(pairs, n);
+    }
 }
 
 /// [`run_lanes`] on AVX-512: groups of 32 poses on two registers of
