@@ -96,6 +96,40 @@ macro_rules! register_packed {
     };
 }
 
+/// [`Packed`] for [`Twice`] of a register type `$t` of `$n` lanes: one
+/// array of `2·$n` (`$w`), elements `0..$n` in the first register and
+/// `$n..$w` in the second.
+#[cfg(target_arch = "x86_64")]
+macro_rules! twice_packed {
+    ($t:ident, $n:literal, $w:literal, $load:ident, $store:ident) => {
+        // SAFETY: as for `register_packed!`; each load and store touches
+        // `$n` elements from 0 or from `$n` of the `$w` passed.
+        impl Packed for Twice<$t> {
+            const WIDTH: usize = $w;
+            type Array = [f32; $w];
+            #[inline(always)]
+            fn array(v: f32) -> [f32; $w] {
+                [v; $w]
+            }
+            #[inline(always)]
+            fn load(a: &[f32; $w]) -> Self {
+                let p = a.as_ptr();
+                unsafe { Twice($t($load(p)), $t($load(p.add($n)))) }
+            }
+            #[inline(always)]
+            fn store(self) -> [f32; $w] {
+                let mut a = [0.0f32; $w];
+                let p = a.as_mut_ptr();
+                unsafe {
+                    $store(p, (self.0).0);
+                    $store(p.add($n), (self.1).0);
+                }
+                a
+            }
+        }
+    };
+}
+
 /// The [`Lanes`] methods that the AVX and AVX-512 types share in form:
 /// `splat`, `sqrt`, `max`, `min` (one intrinsic each) and the five
 /// comparisons through the predicate-taking `$cmp` (`vcmpps`, into a
@@ -432,32 +466,7 @@ mod wide {
     // type's docs).
     register_packed!(F32x8, 8, _mm256_loadu_ps, _mm256_storeu_ps);
 
-    // Two registers from and to one array of 16: elements 0–7 and 8–15.
-    impl Packed for Twice<F32x8> {
-        const WIDTH: usize = 16;
-        type Array = [f32; 16];
-        #[inline(always)]
-        fn array(v: f32) -> [f32; 16] {
-            [v; 16]
-        }
-        #[inline(always)]
-        fn load(a: &[f32; 16]) -> Self {
-            let p = a.as_ptr();
-            // In bounds: 8 elements from 0 and from 8 of 16.
-            unsafe { Twice(F32x8(_mm256_loadu_ps(p)), F32x8(_mm256_loadu_ps(p.add(8)))) }
-        }
-        #[inline(always)]
-        fn store(self) -> [f32; 16] {
-            let mut a = [0.0f32; 16];
-            let p = a.as_mut_ptr();
-            // In bounds: as in `load`.
-            unsafe {
-                _mm256_storeu_ps(p, (self.0).0);
-                _mm256_storeu_ps(p.add(8), (self.1).0);
-            }
-            a
-        }
-    }
+    twice_packed!(F32x8, 8, 16, _mm256_loadu_ps, _mm256_storeu_ps);
 
     register_arithmetic!(
         F32x8,
@@ -547,37 +556,7 @@ mod wide16 {
     // the type's docs).
     register_packed!(F32x16, 16, _mm512_loadu_ps, _mm512_storeu_ps);
 
-    // Two registers from and to one array of 32: elements 0–15 and 16–31.
-    impl Packed for Twice<F32x16> {
-        const WIDTH: usize = 32;
-        type Array = [f32; 32];
-        #[inline(always)]
-        fn array(v: f32) -> [f32; 32] {
-            [v; 32]
-        }
-        #[inline(always)]
-        fn load(a: &[f32; 32]) -> Self {
-            let p = a.as_ptr();
-            // In bounds: 16 elements from 0 and from 16 of 32.
-            unsafe {
-                Twice(
-                    F32x16(_mm512_loadu_ps(p)),
-                    F32x16(_mm512_loadu_ps(p.add(16))),
-                )
-            }
-        }
-        #[inline(always)]
-        fn store(self) -> [f32; 32] {
-            let mut a = [0.0f32; 32];
-            let p = a.as_mut_ptr();
-            // In bounds: as in `load`.
-            unsafe {
-                _mm512_storeu_ps(p, (self.0).0);
-                _mm512_storeu_ps(p.add(16), (self.1).0);
-            }
-            a
-        }
-    }
+    twice_packed!(F32x16, 16, 32, _mm512_loadu_ps, _mm512_storeu_ps);
 
     register_arithmetic!(
         F32x16,
