@@ -581,6 +581,13 @@ fn learned_records_of_another_network_or_weight_are_refused_on_resume_and_merge(
         r.remove("excess_weight");
     });
     std::fs::write(&path, &older).unwrap();
+    let merged = merge(SMALL, &dir.join("merged"), &shards, &[]);
+    assert!(merged.status.success(), "{}", text(&merged));
+    assert!(
+        text(&merged).contains("1 merged learned records carry no network and excess weight"),
+        "{}",
+        text(&merged)
+    );
     let out = ok(SMALL, &resume);
     assert!(
         out.contains("1 learned records carry no network and excess weight"),
@@ -592,6 +599,11 @@ fn learned_records_of_another_network_or_weight_are_refused_on_resume_and_merge(
     assert!(!out.contains("carry no network"), "{out}");
     let merged = merge(SMALL, &dir.join("merged"), &shards, &[]);
     assert!(merged.status.success(), "{}", text(&merged));
+    assert!(
+        !text(&merged).contains("carry no network"),
+        "{}",
+        text(&merged)
+    );
 }
 
 #[test]

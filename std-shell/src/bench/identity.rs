@@ -77,12 +77,13 @@ pub fn against_build(r: &RunRecord) -> Option<String> {
     }
 }
 
-/// Learned records that carry no selector (written before records kept
-/// it): they cannot be checked.
+/// Learned records that do not name their selector, its network or its
+/// weight missing (written before records kept them): they cannot be
+/// checked.
 pub fn unidentified<'a>(records: impl IntoIterator<Item = &'a RunRecord>) -> usize {
     records
         .into_iter()
-        .filter(|r| r.selector == "learned" && r.is_run() && r.network.is_none())
+        .filter(|r| r.selector == "learned" && r.is_run() && of_record(r).is_none())
         .count()
 }
 
@@ -157,9 +158,11 @@ mod tests {
         let mut euclidean = learned("dubins", Some("0123456789abcdef"), Some(w));
         euclidean.selector = "euclidean".into();
         assert_eq!(against_build(&euclidean), None);
+        let half = learned("dubins", Some(&network), None);
+        assert_eq!(against_build(&half), None);
         assert_eq!(
-            unidentified([&learned("dubins", None, None), &euclidean]),
-            1
+            unidentified([&learned("dubins", None, None), &euclidean, &half]),
+            2
         );
         // The trailer's shipped weight is its own, not the car's.
         if let Some((_, trailer_weight)) = crate::run::default_learned("trailer") {

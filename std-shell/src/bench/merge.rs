@@ -201,6 +201,12 @@ pub fn merge(matrix: &Matrix, options: &MergeOptions) -> Result<MergeSummary> {
         );
     }
 
+    let unchecked = super::identity::unidentified(merged.iter().map(|(r, _)| r));
+    if unchecked > 0 {
+        warnings.push(format!(
+            "{unchecked} merged learned records carry no network and excess weight (written before records kept them), so they could not be checked against the others"
+        ));
+    }
     merged.sort_by(|a, b| results::canonical_order(&a.0, &b.0));
     let mut text = String::new();
     for (_, line) in &merged {
