@@ -615,6 +615,7 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
         .filter(|(_, (k, _))| *k == mine)
         .map(|(key, _)| key.clone())
         .collect();
+    let this_build = identity::ThisBuild::for_systems(variants.iter().map(|v| v.system.as_str()));
     let refuse = |r: &RunRecord| -> Option<String> {
         let (k, settings) = bench.get(&r.key())?;
         if let Some(d) = r.settings_digest.as_deref().filter(|d| d != settings) {
@@ -624,7 +625,7 @@ pub fn run(matrix: &Matrix, options: &BenchOptions) -> Result<BenchSummary> {
             ));
         }
         if *k == mine {
-            if let Some(why) = identity::against_build(r) {
+            if let Some(why) = this_build.refuses(r) {
                 return Some(why);
             }
         }

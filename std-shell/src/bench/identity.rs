@@ -8,7 +8,7 @@
 //!
 //! * `l4kde bench --resume` refuses a records file with a learned record
 //!   made with another network or weight than the one this build plans
-//!   with ([`against_build`]): the resumed tables would mix two selectors
+//!   with ([`ThisBuild`]): the resumed tables would mix two selectors
 //!   under one name;
 //! * merging shards refuses two learned records of one system made with
 //!   different ones ([`Selectors`]): the shards were made by different
@@ -19,7 +19,7 @@
 //! ([`unidentified`]).
 
 use crate::results::RunRecord;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// The learned selector of a record: network id and excess weight.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,28 +52,50 @@ pub fn of_record(r: &RunRecord) -> Option<LearnedSelector> {
     })
 }
 
-/// Why `r` cannot be resumed by this build, if it cannot: a learned run
-/// made with another network or excess weight than this build's for its
-/// system ([`crate::run::default_learned`]), or for a system this build
-/// has no network for.
-pub fn against_build(r: &RunRecord) -> Option<String> {
-    let made = of_record(r)?;
-    let ours =
-        crate::run::default_learned(&r.system).map(|(network, excess_weight)| LearnedSelector {
-            network,
-            excess_weight,
-        });
-    match ours {
-        Some(ours) if ours == made => None,
-        Some(ours) => Some(format!(
-            "the record of {} was made with another learned selector ({made}) than this build's ({ours}): its trees are another selector's; resume with the build that made it, or start afresh without --resume",
-            super::describe(r)
-        )),
-        None => Some(format!(
-            "the record of {} was made with a learned selector ({made}), but this build has no network for system `{}`; resume with the build that made it",
-            super::describe(r),
-            r.system
-        )),
+/// This build's learned selector for each of a bench's systems
+/// ([`crate::run::default_learned`]), looked up once: a resumed records
+/// file is checked record by record against it.
+#[derive(Debug, Default)]
+pub struct ThisBuild {
+    by_system: BTreeMap<String, Option<LearnedSelector>>,
+}
+
+impl ThisBuild {
+    /// The learned selector this build plans `systems` with.
+    pub fn for_systems<'a>(systems: impl IntoIterator<Item = &'a str>) -> Self {
+        let systems: BTreeSet<&str> = systems.into_iter().collect();
+        let by_system = systems
+            .into_iter()
+            .map(|system| {
+                let ours = crate::run::default_learned(system).map(|(network, excess_weight)| {
+                    LearnedSelector {
+                        network,
+                        excess_weight,
+                    }
+                });
+                (system.to_string(), ours)
+            })
+            .collect();
+        ThisBuild { by_system }
+    }
+
+    /// Why `r` cannot be resumed by this build, if it cannot: a learned
+    /// run made with another network or excess weight than this build's
+    /// for its system, or for a system this build has no network for.
+    pub fn refuses(&self, r: &RunRecord) -> Option<String> {
+        let made = of_record(r)?;
+        match self.by_system.get(&r.system).and_then(Option::as_ref) {
+            Some(ours) if *ours == made => None,
+            Some(ours) => Some(format!(
+                "the record of {} was made with another learned selector ({made}) than this build's ({ours}): its trees are another selector's; resume with the build that made it, or start afresh without --resume",
+                super::describe(r)
+            )),
+            None => Some(format!(
+                "the record of {} was made with a learned selector ({made}), but this build has no network for system `{}`; resume with the build that made it",
+                super::describe(r),
+                r.system
+            )),
+        }
     }
 }
 
@@ -140,6 +162,8 @@ mod tests {
             return;
         };
         let w = f64::from(weight);
+        let build = ThisBuild::for_systems(["dubins"]);
+        let against_build = |r: &RunRecord| build.refuses(r);
         assert_eq!(
             against_build(&learned("dubins", Some(&network), Some(w))),
             None
